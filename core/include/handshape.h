@@ -1,0 +1,251 @@
+/*
+ * handshape.h — the one public header of libhandshape.
+ *
+ * handshape learns a morphable model of the human hand from depth images
+ * (Khamis et al., CVPR 2015), fits it to a new user and exports a rigged hand.
+ * This header is the whole C API: the CLI and the Blender add-on are thin
+ * clients of it and nothing else.
+ *
+ * Conventions (they hold for every function below unless its comment says
+ * otherwise):
+ *
+ *  - Every function that can fail returns an hs_status. HS_OK is 0. On any
+ *    other status, hs_last_error() returns a message that says what was wrong
+ *    and where (argument, file, field, value). Output arguments are left
+ *    untouched on failure unless stated.
+ *  - The error message is thread-local: read it from the thread that made the
+ *    failing call, before that thread calls the library again.
+ *  - Handles are opaque. What hs_*_create / hs_*_load returns, the caller owns
+ *    and releases with the matching hs_*_destroy; destroy(NULL) is a no-op.
+ *  - Arrays are flat, row-major, caller-allocated and sized by the caller;
+ *    every array argument comes with its element count so the library can
+ *    check it (HS_ERR_BUFFER_TOO_SMALL names the size that is needed). Points
+ *    are 3 consecutive doubles (x, y, z), metres.
+ *  - Threading: functions taking a `const` handle may be called concurrently
+ *    on the same handle; a non-const handle must not be used by two threads
+ *    at once. Different handles are independent. The library keeps no global
+ *    mutable state, never prints, never exits or aborts on input it is given.
+ *  - Coordinates: the model's frame is right-handed, metres. In the rest pose
+ *    the right hand lies flat, palm down: +Y runs from the wrist towards the
+ *    middle fingertip, +Z out of the back of the hand (dorsal), so the thumb
+ *    is on the -X side. The wrist joint is at the origin.
+ */
+#ifndef HANDSHAPE_H
+#define HANDSHAPE_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+#if defined(_WIN32)
+#define HS_API __declspec(dllexport)
+#else
+#define HS_API __attribute__((visibility("default")))
+#endif
+
+/* ------------------------------------------------------------------------ */
+/* Version                                                                   */
+/* ------------------------------------------------------------------------ */
+
+#define HS_VERSION_MAJOR 0
+#define HS_VERSION_MINOR 1
+#define HS_VERSION_PATCH 0
+/* MAJOR*10000 + MINOR*100 + PATCH; compare with hs_version() at run time to
+ * detect a library built from other sources than the header in use. */
+#define HS_VERSION (HS_VERSION_MAJOR * 10000 + HS_VERSION_MINOR * 100 + HS_VERSION_PATCH)
+
+/* The version the library was built as (HS_VERSION of its sources). */
+HS_API int hs_version(void);
+/* "MAJOR.MINOR.PATCH" of the library; static storage, never NULL. */
+HS_API const char *hs_version_string(void);
+
+/* ------------------------------------------------------------------------ */
+/* Status and errors                                                         */
+/* ------------------------------------------------------------------------ */
+
+typedef enum hs_status {
+    HS_OK = 0,
+    HS_ERR_INVALID_ARGUMENT = 1, /* NULL where a value is needed, wrong count, NaN */
+    HS_ERR_OUT_OF_RANGE = 2,     /* an index or value outside what is allowed */
+    HS_ERR_BUFFER_TOO_SMALL = 3, /* a caller buffer is smaller than needed */
+    HS_ERR_NO_MEMORY = 4,        /* an allocation failed or would be too large */
+    HS_ERR_IO = 5,               /* a file could not be read or written */
+    HS_ERR_FORMAT = 6,           /* a file's content is malformed */
+    HS_ERR_UNSUPPORTED = 7,      /* well-formed, but not something we handle */
+    HS_ERR_NUMERIC = 8,          /* a computation met a degenerate case */
+    HS_ERR_CANCELLED = 9,        /* the progress callback asked to stop */
+    HS_ERR_INTERNAL = 10         /* a bug in handshape: please report it */
+} hs_status;
+
+/* Short English name of a status ("invalid argument", ...); static storage,
+ * never NULL (unknown codes give "unknown status"). */
+HS_API const char *hs_status_str(hs_status status);
+
+/* The message of the last failing call made on this thread, or "" if none.
+ * Valid until this thread's next call into the library. */
+HS_API const char *hs_last_error(void);
+
+/* ------------------------------------------------------------------------ */
+/* Model: topology, skeleton, shape basis, skinning, pose degrees of freedom */
+/* ------------------------------------------------------------------------ */
+
+/* A hand model. The bare template is a model with K = 1 shape component:
+ * V_1 = the template's neutral vertices, L_1 = its joint locations.
+ * V(beta) = sum_k beta_k V_k, L(beta) = sum_k beta_k L_k. */
+typedef struct hs_model hs_model;
+
+/* Number of joints of every model: the 25 WebXR hand joints. */
+#define HS_NUM_JOINTS 25
+/* Maximum skinning influences per vertex. */
+#define HS_MAX_INFLUENCES 4
+
+/* Build the standard rigged template hand (a right hand): a triangle control
+ * mesh, the 25-joint skeleton, skinning weights and the pose DOF table. The
+ * result is deterministic: the same on every call and every machine.
+ * *out receives a new model (K = 1) that the caller destroys. */
+HS_API hs_status hs_model_create_template(hs_model **out);
+
+/* Release a model. NULL is a no-op. */
+HS_API void hs_model_destroy(hs_model *model);
+
+/* Sizes. A NULL model gives 0. */
+HS_API int hs_model_num_vertices(const hs_model *model);   /* M */
+HS_API int hs_model_num_faces(const hs_model *model);      /* triangles */
+HS_API int hs_model_num_joints(const hs_model *model);     /* 25 */
+HS_API int hs_model_num_components(const hs_model *model); /* K */
+HS_API int hs_model_num_pose_dofs(const hs_model *model);  /* length of theta */
+
+/* Triangles as 3 vertex indices each, counter-clockwise seen from outside.
+ * faces must hold 3 * num_faces int32. */
+HS_API hs_status hs_model_get_faces(const hs_model *model, int32_t *faces, size_t faces_count);
+
+/* Shape basis component k (0-based; k = 0 is the mean, whose beta is 1):
+ * vertices (3*M doubles) and joint locations (3*25 doubles). Either output
+ * may be NULL to skip it; a non-NULL one must have its full size. */
+HS_API hs_status hs_model_get_basis(const hs_model *model, int k, double *vertices,
+                                    size_t vertices_count, double *joints, size_t joints_count);
+
+/* Skinning: for each vertex, HS_MAX_INFLUENCES joint indices and weights
+ * (unused slots have weight 0 and joint 0). Either output may be NULL. */
+HS_API hs_status hs_model_get_skinning(const hs_model *model, int32_t *joints, size_t joints_count,
+                                       double *weights, size_t weights_count);
+
+/* Joint j's WebXR name ("wrist", "index-finger-phalanx-proximal", ...) and
+ * its parent (-1 for the wrist). Static storage. NULL / -2 if j is out of
+ * range. */
+HS_API const char *hs_joint_name(int j);
+HS_API int hs_joint_parent(int j);
+/* Index of a joint name, or -1. */
+HS_API int hs_joint_index(const char *name);
+
+/* Pose DOF d of the model: name (static storage while the model lives),
+ * the joint it moves (-1 for the global translation / rotation DOFs) and its
+ * limits (radians for rotations, metres for translations; -inf/+inf when
+ * free). theta layout: [0..2] wrist translation (the wrist joint's position
+ * in world coordinates), [3..5] global rotation as a rotation vector
+ * (axis * angle, about the wrist), then the joint angles. */
+HS_API hs_status hs_model_get_pose_dof(const hs_model *model, int d, const char **name,
+                                       int *joint, double *lower, double *upper);
+
+/* Pose the model: the neutral mesh V(beta) and skeleton L(beta), posed by
+ * theta with linear blend skinning.
+ *   beta: num_components values (beta[0] is normally 1, the mean);
+ *   theta: num_pose_dofs values;
+ *   vertices: 3*M doubles out (the posed control mesh);
+ *   joints: 3*25 doubles out (posed joint positions), or NULL to skip.
+ * theta values outside the limits are posed as given (limits are a prior
+ * for fitting, not a clamp). Non-finite inputs are an error. */
+HS_API hs_status hs_model_pose(const hs_model *model, const double *beta, size_t beta_count,
+                               const double *theta, size_t theta_count, double *vertices,
+                               size_t vertices_count, double *joints, size_t joints_count);
+
+/* ------------------------------------------------------------------------ */
+/* Limit surface                                                             */
+/* ------------------------------------------------------------------------ */
+
+/* The Loop subdivision limit surface of a model's control mesh topology, for
+ * any control-point positions (the neutral mesh, a posed mesh, ...).
+ * A surface coordinate is (face, a, b): triangle index and the coordinates
+ * in its parameter domain, (0,0) at its first vertex, (1,0) at its second,
+ * (0,1) at its third, a >= 0, b >= 0, a + b <= 1.
+ * Built once per topology (tens of ms for 1000 vertices); evaluation is
+ * thread-safe on a const handle. */
+typedef struct hs_surface hs_surface;
+
+/* Build the limit surface evaluator for the model's topology. The surface
+ * does not keep a reference to the model. */
+HS_API hs_status hs_surface_create(const hs_model *model, hs_surface **out);
+HS_API void hs_surface_destroy(hs_surface *surface);
+
+/* Largest number of control points any one surface stencil uses. */
+HS_API int hs_surface_max_stencil_size(const hs_surface *surface);
+
+/* Stencil of the limit point at (face, a, b): the control-point indices and
+ * the weights of the point and of its derivatives in a and b, so that
+ * S = sum_i w[i] P[idx[i]], dS/da = sum_i wa[i] P[idx[i]], ...
+ * Arrays hold capacity entries (hs_surface_max_stencil_size is enough);
+ * *count receives the number used. wa / wb may be NULL. */
+HS_API hs_status hs_surface_stencil(const hs_surface *surface, int32_t face, double a, double b,
+                                    size_t capacity, int32_t *indices, double *w, double *wa,
+                                    double *wb, size_t *count);
+
+/* Evaluate n limit points for control points P (3*M doubles):
+ * coordinates are faces[n] and ab[2n]; outputs are 3n doubles each:
+ * position, dS/da, dS/db (the derivative outputs may be NULL). */
+HS_API hs_status hs_surface_evaluate(const hs_surface *surface, const double *control_points,
+                                     size_t control_count, size_t n, const int32_t *faces,
+                                     const double *ab, double *positions, double *d_da,
+                                     double *d_db);
+
+/* Walk n surface coordinates in place by steps (2n doubles, in each start
+ * face's (a, b) parameters). A step that leaves its triangle continues in the
+ * neighbour across the crossed edge with the rest of the step, turned so that
+ * its direction on the surface is kept (the tangent planes of the limit
+ * surface agree along the edge). A step stops at a boundary (the wrist
+ * opening). The control points define the surface on which directions are
+ * kept. */
+HS_API hs_status hs_surface_walk(const hs_surface *surface, const double *control_points,
+                                 size_t control_count, size_t n, int32_t *faces, double *ab,
+                                 const double *steps);
+
+/* Dense uniform sample of the surface: each face is split into
+ * density*density sub-triangles of its parameter domain, and one sample is
+ * taken at each one's centroid. Outputs hold capacity samples: faces,
+ * ab (2 per sample), positions and unit normals (3 per sample; normals may
+ * be NULL). *count receives num_faces * density^2; if that exceeds
+ * capacity, nothing is written and HS_ERR_BUFFER_TOO_SMALL is returned (pass
+ * capacity 0 to ask for the count). */
+HS_API hs_status hs_surface_sample(const hs_surface *surface, const double *control_points,
+                                   size_t control_count, int density, size_t capacity,
+                                   int32_t *faces, double *ab, double *positions,
+                                   double *normals, size_t *count);
+
+/* ------------------------------------------------------------------------ */
+/* Closest points                                                            */
+/* ------------------------------------------------------------------------ */
+
+/* A spatial index (k-d tree) over a dense sample of one limit surface (the
+ * surface at given control points), answering closest-point queries. */
+typedef struct hs_closest hs_closest;
+
+/* Index the surface at control_points, sampled with `density` as in
+ * hs_surface_sample (4 to 8 is typical). */
+HS_API hs_status hs_closest_create(const hs_surface *surface, const double *control_points,
+                                   size_t control_count, int density, hs_closest **out);
+HS_API void hs_closest_destroy(hs_closest *index);
+
+/* For n query points (3n doubles), the closest sample's surface coordinate
+ * (faces[n], ab[2n]), position (3n, may be NULL) and distance (n, may be NULL).
+ * If refine is non-zero, each result is then moved to the local closest point
+ * of the true limit surface by Gauss-Newton steps with surface walking. */
+HS_API hs_status hs_closest_query(const hs_closest *index, size_t n, const double *points,
+                                  int refine, int32_t *faces, double *ab, double *positions,
+                                  double *distances);
+
+#ifdef __cplusplus
+}
+#endif
+#endif /* HANDSHAPE_H */

@@ -1,0 +1,218 @@
+/*
+ * model.c — the hs_model container: creation from validated arrays,
+ * accessors, and the public pose call.
+ */
+#include "model.h"
+
+#include "pose.h"
+#include "skeleton.h"
+
+#include <stdlib.h>
+#include <string.h>
+
+hs_status hs__model_check(const hs_model *m, const char *fn) {
+    if (!m) return hs__error(HS_ERR_INVALID_ARGUMENT, "%s: model is NULL", fn);
+    if (m->magic != HS__MODEL_MAGIC)
+        return hs__error(HS_ERR_INVALID_ARGUMENT, "%s: model handle is not a live hs_model", fn);
+    return HS_OK;
+}
+
+void hs_model_destroy(hs_model *m) {
+    if (!m || m->magic != HS__MODEL_MAGIC) return;
+    m->magic = 0;
+    free(m->faces);
+    free(m->basis_v);
+    free(m->basis_l);
+    free(m->skin_j);
+    free(m->skin_w);
+    free(m->dofs);
+    free(m);
+}
+
+/* Validate the arrays a model is made of; every message names the field and
+ * the offending value, since the same check guards loaded model files. */
+static hs_status validate_parts(const hs__model_parts *p) {
+    const char *fn = "model";
+    if (p->nv < 4 || p->nv > HS__MAX_MODEL_VERTICES)
+        return hs__error(HS_ERR_OUT_OF_RANGE, "%s: vertex count %d is outside [4, %d]", fn, p->nv,
+                         HS__MAX_MODEL_VERTICES);
+    if (p->nf < 1 || p->nf > 2 * HS__MAX_MODEL_VERTICES + 8)
+        return hs__error(HS_ERR_OUT_OF_RANGE, "%s: face count %d is out of range", fn, p->nf);
+    if (p->K < 1 || p->K > HS__MAX_COMPONENTS)
+        return hs__error(HS_ERR_OUT_OF_RANGE, "%s: component count %d is outside [1, %d]", fn, p->K,
+                         HS__MAX_COMPONENTS);
+    if (!p->faces || !p->basis_v || !p->basis_l || !p->skin_j || !p->skin_w || !p->dofs)
+        return hs__error(HS_ERR_INVALID_ARGUMENT, "%s: a required array is NULL", fn);
+    for (int f = 0; f < p->nf; f++) {
+        const int32_t *t = &p->faces[3 * f];
+        for (int c = 0; c < 3; c++)
+            if (t[c] < 0 || t[c] >= p->nv)
+                return hs__error(HS_ERR_OUT_OF_RANGE, "%s: faces[%d][%d] = %d is not a vertex index (0..%d)",
+                                 fn, f, c, (int)t[c], p->nv - 1);
+        if (t[0] == t[1] || t[1] == t[2] || t[0] == t[2])
+            return hs__error(HS_ERR_FORMAT, "%s: face %d repeats a vertex (%d %d %d)", fn, f,
+                             (int)t[0], (int)t[1], (int)t[2]);
+    }
+    HS_TRY(hs__check_finite(p->basis_v, (size_t)p->K * 3 * p->nv, fn, "basis vertices"));
+    HS_TRY(hs__check_finite(p->basis_l, (size_t)p->K * 3 * HS_NUM_JOINTS, fn, "basis joints"));
+    for (int v = 0; v < p->nv; v++) {
+        double sum = 0.0;
+        for (int s = 0; s < HS_MAX_INFLUENCES; s++) {
+            int32_t j = p->skin_j[HS_MAX_INFLUENCES * v + s];
+            double w = p->skin_w[HS_MAX_INFLUENCES * v + s];
+            if (j < 0 || j >= HS_NUM_JOINTS)
+                return hs__error(HS_ERR_OUT_OF_RANGE, "%s: skin joint of vertex %d slot %d is %d", fn, v,
+                                 s, (int)j);
+            if (!(w >= 0.0 && w <= 1.0))
+                return hs__error(HS_ERR_OUT_OF_RANGE, "%s: skin weight of vertex %d slot %d is %g", fn,
+                                 v, s, w);
+            sum += w;
+        }
+        if (fabs(sum - 1.0) > 1e-6)
+            return hs__error(HS_ERR_OUT_OF_RANGE, "%s: skin weights of vertex %d sum to %.9g, not 1", fn,
+                             v, sum);
+    }
+    if (p->ndof < 6 || p->ndof > HS__MAX_DOFS)
+        return hs__error(HS_ERR_OUT_OF_RANGE, "%s: pose DOF count %d is outside [6, %d]", fn, p->ndof,
+                         HS__MAX_DOFS);
+    int last_joint = 0;
+    for (int d = 0; d < p->ndof; d++) {
+        const hs__dof *q = &p->dofs[d];
+        bool global = d < 6;
+        if (global != (q->joint == -1) || q->axis < 0 || q->axis > 2 || (q->sign != 1 && q->sign != -1) ||
+            (global && q->kind != (d < 3 ? HS__DOF_TRANSLATION : HS__DOF_ROTATION)) ||
+            (!global && q->kind != HS__DOF_JOINT) || (global && q->axis != d % 3))
+            return hs__error(HS_ERR_FORMAT, "%s: pose DOF %d (%s) has an invalid kind/joint/axis", fn, d,
+                             q->name ? q->name : "?");
+        if (!global) {
+            if (q->joint < 1 || q->joint >= HS_NUM_JOINTS || q->joint < last_joint)
+                return hs__error(HS_ERR_FORMAT, "%s: pose DOF %d moves joint %d out of tree order", fn, d,
+                                 q->joint);
+            last_joint = q->joint;
+        }
+        if (!(q->lower <= q->upper))
+            return hs__error(HS_ERR_FORMAT, "%s: pose DOF %d has limits [%g, %g]", fn, d, q->lower,
+                             q->upper);
+    }
+    return HS_OK;
+}
+
+hs_status hs__model_create(const hs__model_parts *p, hs_model **out) {
+    HS_TRY(validate_parts(p));
+    hs_model *m = hs__calloc(1, sizeof *m, "model");
+    if (!m) return HS_ERR_NO_MEMORY;
+    m->magic = HS__MODEL_MAGIC;
+    m->nv = p->nv; m->nf = p->nf; m->K = p->K; m->ndof = p->ndof;
+    size_t nvb = (size_t)p->K * 3 * p->nv, nlb = (size_t)p->K * 3 * HS_NUM_JOINTS;
+    m->faces = hs__alloc((size_t)p->nf * 3, sizeof(int32_t), "model faces");
+    m->basis_v = hs__alloc(nvb, sizeof(double), "model vertex basis");
+    m->basis_l = hs__alloc(nlb, sizeof(double), "model joint basis");
+    m->skin_j = hs__alloc((size_t)p->nv * HS_MAX_INFLUENCES, sizeof(int32_t), "skin joints");
+    m->skin_w = hs__alloc((size_t)p->nv * HS_MAX_INFLUENCES, sizeof(double), "skin weights");
+    m->dofs = hs__alloc((size_t)p->ndof, sizeof(hs__dof), "pose DOFs");
+    if (!m->faces || !m->basis_v || !m->basis_l || !m->skin_j || !m->skin_w || !m->dofs) {
+        hs_model_destroy(m);
+        return HS_ERR_NO_MEMORY;
+    }
+    memcpy(m->faces, p->faces, sizeof(int32_t) * 3 * (size_t)p->nf);
+    memcpy(m->basis_v, p->basis_v, sizeof(double) * nvb);
+    memcpy(m->basis_l, p->basis_l, sizeof(double) * nlb);
+    memcpy(m->skin_j, p->skin_j, sizeof(int32_t) * HS_MAX_INFLUENCES * (size_t)p->nv);
+    memcpy(m->skin_w, p->skin_w, sizeof(double) * HS_MAX_INFLUENCES * (size_t)p->nv);
+    memcpy(m->dofs, p->dofs, sizeof(hs__dof) * (size_t)p->ndof);
+    /* Rest frames come from the mean skeleton, and stay fixed as beta varies:
+     * this keeps every derivative in beta simple (pose.h). */
+    hs__compute_rest_frames(p->basis_l, m->frames);
+    *out = m;
+    return HS_OK;
+}
+
+int hs_model_num_vertices(const hs_model *m) { return m && m->magic == HS__MODEL_MAGIC ? m->nv : 0; }
+int hs_model_num_faces(const hs_model *m) { return m && m->magic == HS__MODEL_MAGIC ? m->nf : 0; }
+int hs_model_num_joints(const hs_model *m) { return m && m->magic == HS__MODEL_MAGIC ? HS_NUM_JOINTS : 0; }
+int hs_model_num_components(const hs_model *m) { return m && m->magic == HS__MODEL_MAGIC ? m->K : 0; }
+int hs_model_num_pose_dofs(const hs_model *m) { return m && m->magic == HS__MODEL_MAGIC ? m->ndof : 0; }
+
+hs_status hs_model_get_faces(const hs_model *m, int32_t *faces, size_t faces_count) {
+    const char *fn = "hs_model_get_faces";
+    HS_TRY(hs__model_check(m, fn));
+    HS_TRY(hs__check_ptr(faces, fn, "faces"));
+    HS_TRY(hs__check_count(faces_count, (size_t)m->nf * 3, fn, "faces"));
+    memcpy(faces, m->faces, sizeof(int32_t) * 3 * (size_t)m->nf);
+    hs__clear_error();
+    return HS_OK;
+}
+
+hs_status hs_model_get_basis(const hs_model *m, int k, double *vertices, size_t vertices_count,
+                             double *joints, size_t joints_count) {
+    const char *fn = "hs_model_get_basis";
+    HS_TRY(hs__model_check(m, fn));
+    if (k < 0 || k >= m->K)
+        return hs__error(HS_ERR_OUT_OF_RANGE, "%s: component %d is outside [0, %d]", fn, k, m->K - 1);
+    size_t nvv = (size_t)m->nv * 3;
+    if (vertices) HS_TRY(hs__check_count(vertices_count, nvv, fn, "vertices"));
+    if (joints) HS_TRY(hs__check_count(joints_count, HS_NUM_JOINTS * 3, fn, "joints"));
+    if (vertices) memcpy(vertices, m->basis_v + (size_t)k * nvv, sizeof(double) * nvv);
+    if (joints)
+        memcpy(joints, m->basis_l + (size_t)k * HS_NUM_JOINTS * 3, sizeof(double) * HS_NUM_JOINTS * 3);
+    hs__clear_error();
+    return HS_OK;
+}
+
+hs_status hs_model_get_skinning(const hs_model *m, int32_t *joints, size_t joints_count,
+                                double *weights, size_t weights_count) {
+    const char *fn = "hs_model_get_skinning";
+    HS_TRY(hs__model_check(m, fn));
+    size_t n = (size_t)m->nv * HS_MAX_INFLUENCES;
+    if (joints) HS_TRY(hs__check_count(joints_count, n, fn, "joints"));
+    if (weights) HS_TRY(hs__check_count(weights_count, n, fn, "weights"));
+    if (joints) memcpy(joints, m->skin_j, sizeof(int32_t) * n);
+    if (weights) memcpy(weights, m->skin_w, sizeof(double) * n);
+    hs__clear_error();
+    return HS_OK;
+}
+
+hs_status hs_model_get_pose_dof(const hs_model *m, int d, const char **name, int *joint,
+                                double *lower, double *upper) {
+    const char *fn = "hs_model_get_pose_dof";
+    HS_TRY(hs__model_check(m, fn));
+    if (d < 0 || d >= m->ndof)
+        return hs__error(HS_ERR_OUT_OF_RANGE, "%s: DOF %d is outside [0, %d]", fn, d, m->ndof - 1);
+    const hs__dof *q = &m->dofs[d];
+    if (name) *name = q->name;
+    if (joint) *joint = q->joint;
+    if (lower) *lower = q->lower;
+    if (upper) *upper = q->upper;
+    hs__clear_error();
+    return HS_OK;
+}
+
+hs_status hs_model_pose(const hs_model *m, const double *beta, size_t beta_count, const double *theta,
+                        size_t theta_count, double *vertices, size_t vertices_count, double *joints,
+                        size_t joints_count) {
+    const char *fn = "hs_model_pose";
+    HS_TRY(hs__model_check(m, fn));
+    HS_TRY(hs__check_ptr(beta, fn, "beta"));
+    HS_TRY(hs__check_ptr(theta, fn, "theta"));
+    HS_TRY(hs__check_ptr(vertices, fn, "vertices"));
+    if (beta_count != (size_t)m->K)
+        return hs__error(HS_ERR_INVALID_ARGUMENT, "%s: beta has %zu values, the model has K = %d", fn,
+                         beta_count, m->K);
+    if (theta_count != (size_t)m->ndof)
+        return hs__error(HS_ERR_INVALID_ARGUMENT, "%s: theta has %zu values, the model has %d pose DOFs",
+                         fn, theta_count, m->ndof);
+    HS_TRY(hs__check_count(vertices_count, (size_t)m->nv * 3, fn, "vertices"));
+    if (joints) HS_TRY(hs__check_count(joints_count, HS_NUM_JOINTS * 3, fn, "joints"));
+    HS_TRY(hs__check_finite(beta, beta_count, fn, "beta"));
+    HS_TRY(hs__check_finite(theta, theta_count, fn, "theta"));
+    double L[HS_NUM_JOINTS * 3];
+    hs__fk fk;
+    /* The neutral mesh is built in the output buffer, then skinned in place:
+     * each vertex is read before it is overwritten. */
+    hs__shape_eval(m, beta, vertices, L);
+    hs__fk_compute(m, L, theta, &fk);
+    hs__lbs(m, &fk, vertices, L, vertices);
+    if (joints) memcpy(joints, fk.g, sizeof fk.g);
+    hs__clear_error();
+    return HS_OK;
+}

@@ -1,0 +1,73 @@
+/*
+ * model.h — the hs_model container shared by the library's files: topology,
+ * skeleton, shape basis, skinning weights and pose DOF table.
+ */
+#ifndef HS_MODEL_H
+#define HS_MODEL_H
+
+#include "internal.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+#define HS__MODEL_MAGIC 0x48534d44u /* "HSMD": checked on every public call */
+
+/* One pose degree of freedom. Global DOFs (joint -1) are the wrist
+ * translation (kind TRANSLATION, component `axis`) and the rotation vector
+ * (kind ROTATION, component `axis`). Joint DOFs (kind JOINT) rotate joint
+ * `joint` about `sign` times its rest-frame axis `axis` (0 = local X, the
+ * flexion axis; 1 = local Y, dorsal: abduction; 2 = local Z, along the bone:
+ * twist); signs make positive flexion bend towards the palm. A joint's DOFs
+ * apply in table order: R = R(d_first) R(d_second) ... */
+typedef struct hs__dof {
+    const char *name;
+    int joint;
+    int kind;
+    int axis;
+    int sign;
+    double lower, upper;
+} hs__dof;
+
+enum { HS__DOF_TRANSLATION = 0, HS__DOF_ROTATION = 1, HS__DOF_JOINT = 2 };
+
+struct hs_model {
+    uint32_t magic;
+    int nv, nf, K, ndof;
+    int32_t *faces;     /* 3*nf */
+    double *basis_v;    /* K * 3*nv: V_k */
+    double *basis_l;    /* K * 3*HS_NUM_JOINTS: L_k */
+    int32_t *skin_j;    /* HS_MAX_INFLUENCES*nv */
+    double *skin_w;     /* HS_MAX_INFLUENCES*nv */
+    double frames[HS_NUM_JOINTS * 9]; /* rest orientation of each joint, row-major, columns = local X,Y,Z */
+    hs__dof *dofs;      /* ndof */
+};
+
+#define HS__MAX_MODEL_VERTICES 200000
+#define HS__MAX_COMPONENTS 64
+
+/* The arrays a model is made of (borrowed; hs__model_create copies them). */
+typedef struct hs__model_parts {
+    int nv, nf, K, ndof;
+    const int32_t *faces;
+    const double *basis_v, *basis_l;
+    const int32_t *skin_j;
+    const double *skin_w;
+    const hs__dof *dofs;
+} hs__model_parts;
+
+/* Validate every count, index and value of the parts, then build a model. */
+hs_status hs__model_create(const hs__model_parts *parts, hs_model **out);
+
+/* Check that `m` is a live model (non-NULL, magic intact); names fn. */
+hs_status hs__model_check(const hs_model *m, const char *fn);
+
+/* The control-mesh topology of a model. */
+static inline void hs__model_topology(const hs_model *m, int *nv, int *nf, const int32_t **faces) {
+    *nv = m->nv; *nf = m->nf; *faces = m->faces;
+}
+
+#ifdef __cplusplus
+}
+#endif
+#endif
