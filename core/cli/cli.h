@@ -13,5 +13,6 @@ typedef struct cli_command {
 int cli_fail(const char *what, hs_status st);
 
 int cli_version(int argc, char **argv);
+int cli_template(int argc, char **argv);
 
 #endif

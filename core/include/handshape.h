@@ -162,6 +162,31 @@ HS_API hs_status hs_model_pose(const hs_model *model, const double *beta, size_t
                                const double *theta, size_t theta_count, double *vertices,
                                size_t vertices_count, double *joints, size_t joints_count);
 
+/* Inverse kinematics: the pose theta (num_pose_dofs values out) that puts
+ * the joints of the shape beta closest to the given keypoints, within the
+ * joint limits (soft). keypoints: 75 doubles (x, y, z per joint, joint
+ * order, the model's or a camera's frame); present: 25 flags, non-zero for
+ * the keypoints given (the wrist and at least 4 more are required; the values
+ * of absent ones are ignored). keypoint_sigma: the keypoints' noise level in
+ * metres (0: 0.01, a hand tracker's), which weighs a prior on each joint
+ * angle (centred in its range) against the keypoints: pass a small value
+ * (1e-4) for exact keypoints. rms (may be NULL) receives the root-mean-square
+ * keypoint error of the solution, metres. Deterministic; ~1 ms. */
+HS_API hs_status hs_model_fit_keypoints(const hs_model *model, const double *beta, size_t beta_count,
+                                        const double *keypoints, size_t keypoints_count,
+                                        const int32_t *present, size_t present_count,
+                                        double keypoint_sigma, double *theta, size_t theta_count,
+                                        double *rms);
+
+/* Write a triangle mesh to `path` as Wavefront OBJ (".obj") or ASCII PLY
+ * (".ply"), chosen by the extension (case-insensitive). vertices holds
+ * vertices_count doubles (3 per vertex), faces faces_count int32 (3 per
+ * triangle, indices into the vertices). The file is written atomically: a
+ * temporary file in the same folder, renamed over `path` when complete, so
+ * an old file is never left half-overwritten. */
+HS_API hs_status hs_mesh_write(const char *path, const double *vertices, size_t vertices_count,
+                               const int32_t *faces, size_t faces_count);
+
 /* ------------------------------------------------------------------------ */
 /* Limit surface                                                             */
 /* ------------------------------------------------------------------------ */
@@ -244,6 +269,145 @@ HS_API void hs_closest_destroy(hs_closest *index);
 HS_API hs_status hs_closest_query(const hs_closest *index, size_t n, const double *points,
                                   int refine, int32_t *faces, double *ab, double *positions,
                                   double *distances);
+
+/* ------------------------------------------------------------------------ */
+/* Scans: depth frames in                                                    */
+/* ------------------------------------------------------------------------ */
+
+/* One depth frame, loaded and preprocessed: points (and unit normals) in
+ * camera coordinates plus the frame's metadata and rough initialization.
+ *
+ * A frame is a JSON sidecar NAME.json (format "handshape.scan/1", see
+ * docs/scan_format.md) with either a 16-bit greyscale depth PNG (default
+ * NAME.png; value * depth_scale = metres along the optical axis, 0 = no
+ * data) and an optional 8-bit mask (default NAME_mask.png if that file
+ * exists; non-zero = hand), or "points": a PLY point cloud (ascii or
+ * binary_little_endian; camera coordinates, metres). Referenced files are
+ * resolved relative to the sidecar's folder.
+ *
+ * Camera frame: OpenCV — x right, y down, z forward, metres. A pixel (u, v)
+ * (column, row; pixel centres at integer coordinates) with depth z
+ * back-projects to X = (u - cx) z / fx, Y = (v - cy) z / fy, Z = z.
+ *
+ * Left hands: the model is a right hand, so a "hand": "left" frame is
+ * mirrored into the right-hand frame by negating camera X of its points,
+ * normals and keypoints (info.is_left = 1). To bring results back to the
+ * camera, negate X again (a mirrored model is a left hand).
+ *
+ * Preprocessing, in this order (hs_scan_options tunes it):
+ *  1. back-projection of every pixel with depth in [depth_min, depth_max];
+ *  2. segmentation: the mask if there is one; otherwise the depth range and,
+ *     with keypoints, depth within [min keypoint z - band, max + band] and
+ *     distance <= radius from the keypoints' centroid, then the largest
+ *     4-connected component of the image grid;
+ *  3. flying-pixel removal: a pixel with fewer than 3 of its 8 neighbours
+ *     continuous with it (|dz| <= 3 z/f + 2 depth_scale + 2 mm) is dropped;
+ *  4. outlier removal: a point with fewer than 4 neighbours within about
+ *     2.5 pixel footprints (image frames) or within 1 cm (PLY) is dropped;
+ *  5. subsampling to at most max_points points spread evenly over the
+ *     surface (voxel grid then farthest-point sampling; deterministic: the
+ *     same input gives the same points on every run and machine);
+ *  6. normals: PCA of the 5x5 pixel neighbourhood (image frames) or of the
+ *     nearest neighbours within 1 cm (PLY frames without normals), oriented
+ *     towards the camera; PLY normals, when given, are normalized and kept.
+ * PLY frames skip step 3 and the connected-component part of step 2. */
+typedef struct hs_scan hs_scan;
+
+/* Options of hs_scan_load. Zero-initialize, then set size; every 0 field
+ * means its default. */
+typedef struct hs_scan_options {
+    uint32_t size;    /* sizeof(hs_scan_options); smaller is HS_ERR_INVALID_ARGUMENT */
+    int max_points;   /* at most this many points (0: 1000); >= 0 */
+    double depth_min; /* metres (0: 0.1) */
+    double depth_max; /* metres (0: 2.0); must exceed depth_min */
+    double band;      /* depth band around the keypoints' depth range, m (0: 0.10) */
+    double radius;    /* 3D radius around the keypoints' centroid, m (0: 0.15) */
+    int keep_all;     /* 1: only steps 1 and 6 (raw back-projection, mask and
+                         keypoints ignored, no removal, no subsampling) */
+} hs_scan_options;
+
+/* What a frame is. */
+typedef struct hs_scan_info {
+    int width, height;        /* intrinsics (0 if a PLY frame's sidecar has none) */
+    double fx, fy, cx, cy;    /* pixels (0 if absent) */
+    double depth_scale;       /* metres per depth unit (0 for a PLY frame without one) */
+    int is_left;              /* 1: a left hand, mirrored into the right-hand frame */
+    int from_points;          /* 1: the frame is a PLY point cloud */
+    char subject[64];         /* "subject", NUL-terminated */
+    int has_keypoints;        /* init.keypoints given */
+    int num_keypoints;        /* how many of the 25 joints it gives */
+    int has_pose;             /* init.pose given */
+    int has_ground_truth;     /* "ground_truth" present (synthetic frames) */
+    int has_mask;             /* a mask image was used */
+    size_t num_pose_values;   /* length of init.pose.theta */
+    size_t num_raw_points;    /* valid depth pixels / PLY vertices before preprocessing */
+    size_t num_points;        /* points after preprocessing (hs_scan_num_points) */
+} hs_scan_info;
+
+/* Load and preprocess one frame from its JSON sidecar. opt may be NULL
+ * (defaults). *out receives a new scan the caller destroys.
+ * Errors: HS_ERR_IO (a file is missing or unreadable; names the path),
+ * HS_ERR_FORMAT (malformed JSON / PNG / PLY, a missing or mistyped field; the
+ * message names file, field and value), HS_ERR_OUT_OF_RANGE (a value outside
+ * its range, e.g. fx <= 0, width > 8192), HS_ERR_UNSUPPORTED (a PNG that is
+ * not 16-bit grey, a big-endian PLY), HS_ERR_NUMERIC (no valid points left:
+ * "empty frame"), HS_ERR_NO_MEMORY. */
+HS_API hs_status hs_scan_load(const char *json_path, const hs_scan_options *opt, hs_scan **out);
+
+/* Release a scan. NULL is a no-op. */
+HS_API void hs_scan_destroy(hs_scan *scan);
+
+/* Number of preprocessed points (0 for NULL). */
+HS_API size_t hs_scan_num_points(const hs_scan *scan);
+
+/* The points (3n doubles) and unit normals (3n doubles, oriented towards the
+ * camera), n = hs_scan_num_points. Either output may be NULL to skip it; a
+ * non-NULL one must hold 3n values (HS_ERR_BUFFER_TOO_SMALL otherwise). */
+HS_API hs_status hs_scan_get_points(const hs_scan *scan, double *points, size_t points_count,
+                                    double *normals, size_t normals_count);
+
+/* The frame's metadata. */
+HS_API hs_status hs_scan_get_info(const hs_scan *scan, hs_scan_info *info);
+
+/* The initialization keypoints: xyz holds 3*25 doubles (joint order of
+ * hs_joint_name, camera frame, mirrored like the points for a left hand),
+ * present 25 flags (1 = given). Joints not given are 0 with present 0; a
+ * frame without keypoints gives all-zero flags (still HS_OK). Either output
+ * may be NULL. */
+HS_API hs_status hs_scan_get_keypoints(const hs_scan *scan, double *xyz, size_t xyz_count,
+                                       int32_t *present, size_t present_count);
+
+/* The initialization pose "init": {"pose": {"theta": [...]}}: the values of
+ * theta in the model's pose vector layout (hs_model_get_pose_dof: [0..2]
+ * wrist translation, [3..5] global rotation vector, then joint angles),
+ * taken as written: it is already in the model's (right-hand) frame, so no
+ * mirroring is applied to it. theta must hold info.num_pose_values values.
+ * HS_ERR_OUT_OF_RANGE if the frame has no init pose. */
+HS_API hs_status hs_scan_get_init_pose(const hs_scan *scan, double *theta, size_t theta_count);
+
+/* A dataset: a folder with one sub-folder per subject, each holding that
+ * subject's frames (NAME.json with NAME.png or a PLY). Opening lists it
+ * without loading anything: subjects are the sub-folders that hold at least
+ * one *.json, sorted by name (byte order); frames are their *.json files,
+ * sorted. Names starting with '.' are skipped; files in the top folder are
+ * ignored. */
+typedef struct hs_dataset hs_dataset;
+
+/* List a dataset. HS_ERR_IO if the folder cannot be read, HS_ERR_FORMAT if it
+ * holds no subject with frames. */
+HS_API hs_status hs_dataset_open(const char *folder, hs_dataset **out);
+/* Release a dataset. NULL is a no-op. */
+HS_API void hs_dataset_destroy(hs_dataset *ds);
+/* Number of subjects (0 for NULL). */
+HS_API int hs_dataset_num_subjects(const hs_dataset *ds);
+/* Number of frames of a subject (0 for NULL or an index out of range). */
+HS_API int hs_dataset_num_frames(const hs_dataset *ds, int subject);
+/* A subject's folder name (NULL for NULL or an index out of range); valid
+ * while the dataset lives. */
+HS_API const char *hs_dataset_subject_name(const hs_dataset *ds, int subject);
+/* A frame's sidecar path (folder/subject/NAME.json), for hs_scan_load; NULL
+ * for NULL or an index out of range; valid while the dataset lives. */
+HS_API const char *hs_dataset_frame_path(const hs_dataset *ds, int subject, int frame);
 
 #ifdef __cplusplus
 }

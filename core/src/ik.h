@@ -1,0 +1,36 @@
+/*
+ * ik.h — inverse kinematics: a pose theta from (noisy) joint keypoints, within
+ * the joint limits. Used for the rough initialization of every frame.
+ */
+#ifndef HS_IK_H
+#define HS_IK_H
+
+#include "model.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+typedef struct hs__ik_result {
+    int iterations;
+    double rms;      /* root-mean-square keypoint error at the solution, metres */
+    double max_err;  /* largest keypoint error, metres */
+} hs__ik_result;
+
+/* Keypoint noise assumed when the caller gives none: a hand tracker's. */
+#define HS__IK_DEFAULT_SIGMA 0.010
+
+/* keypoints: 75 doubles (joint order), present: 25 flags; L: the rest joint
+ * locations of the subject (L(beta)); sigma: the keypoints' noise (metres,
+ * > 0), which weighs the joint-angle prior; theta: ndof out. Needs the wrist
+ * and at least 4 more joints (the caller checks). */
+hs_status hs__ik_solve(const hs_model *m, const double *L, const double *keypoints,
+                       const int32_t *present, double sigma, double *theta, hs__ik_result *res);
+
+/* Rotation vector of a rotation matrix (row-major), robust near pi. */
+void hs__matrix_to_rotvec(const double *R, double *w);
+
+#ifdef __cplusplus
+}
+#endif
+#endif

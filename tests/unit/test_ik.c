@@ -1,0 +1,127 @@
+/*
+ * test_ik.c — inverse kinematics: exact keypoints give back the pose
+ * (keypoint error <= 1 mm), 10 mm noise lands within a few degrees, bad
+ * arguments are refused.
+ */
+#include "ik.h"
+#include "pose.h"
+#include "test_models.h"
+
+static double gauss(tu_rng *r) {
+    double u = fmax(tu_uniform(r), 1e-300), v = tu_uniform(r);
+    return sqrt(-2 * log(u)) * cos(6.283185307179586 * v);
+}
+
+/* A natural random pose: joint angles in the inner 80 % of their range
+ * with abduction kept small, as hands do. */
+static void natural_pose(const hs_model *m, tu_rng *rng, double *theta) {
+    tm_random_pose(m, rng, theta);
+    for (int d = 6; d < m->ndof; d++) {
+        const hs__dof *q = &m->dofs[d];
+        double lo = q->lower, hi = q->upper;
+        if (q->axis == 1) { lo *= 0.5; hi *= 0.5; }
+        theta[d] = lo + (hi - lo) * (0.1 + 0.8 * tu_uniform(rng));
+    }
+}
+
+static void test_rotvec_roundtrip(void) {
+    tu_rng rng = {3};
+    for (int i = 0; i < 1000; i++) {
+        double w[3], R[9], w2[3], R2[9];
+        double ang = i < 20 ? 3.14159265358979 - 1e-7 * i : 3.1 * tu_uniform(&rng);
+        double a[3] = {gauss(&rng), gauss(&rng), gauss(&rng)}, n = hs__v3_norm(a);
+        for (int c = 0; c < 3; c++) w[c] = ang * a[c] / n;
+        hs__rotvec_to_matrix(w, R);
+        hs__matrix_to_rotvec(R, w2);
+        hs__rotvec_to_matrix(w2, R2);
+        double e = 0;
+        for (int c = 0; c < 9; c++) e = fmax(e, fabs(R[c] - R2[c]));
+        CHECKF(e < 1e-9, "angle %.9f: matrix error %.3g", ang, e);
+    }
+}
+
+static void run_ik_trials(int noisy, double *mean_kp_mm, double *mean_angle_deg) {
+    hs_model *m = NULL;
+    CHECK_OK(tm_make_synthetic(1, 21, &m));
+    if (!m) return;
+    tu_rng rng = {noisy ? 77 : 42};
+    double beta[1] = {1}, kp_sum = 0, ang_sum = 0;
+    int n_ang = 0, trials = 60;
+    for (int t = 0; t < trials; t++) {
+        double theta[HS__MAX_DOFS], kp[75], est[HS__MAX_DOFS], rms = 0;
+        int32_t present[25];
+        natural_pose(m, &rng, theta);
+        CHECK_OK(hs_model_pose(m, beta, 1, theta, m->ndof, (double[3 * 240]){0}, 3 * 240, kp, 75));
+        for (int j = 0; j < 25; j++) present[j] = 1;
+        if (noisy)
+            for (int i = 0; i < 75; i++) kp[i] += 0.010 * gauss(&rng);
+        CHECK_OK(hs_model_fit_keypoints(m, beta, 1, kp, 75, present, 25, noisy ? 0.010 : 1e-4, est, m->ndof, &rms));
+        double V[3 * 240], g[75];
+        CHECK_OK(hs_model_pose(m, beta, 1, est, m->ndof, V, 3 * 240, g, 75));
+        double true_kp[75];
+        CHECK_OK(hs_model_pose(m, beta, 1, theta, m->ndof, V, 3 * 240, true_kp, 75));
+        double e = 0;
+        for (int j = 0; j < 25; j++) {
+            double r[3];
+            hs__v3_sub(&g[3 * j], noisy ? &true_kp[3 * j] : &kp[3 * j], r);
+            e += hs__v3_norm(r) / 25;
+        }
+        kp_sum += e;
+        if (!noisy) CHECKF(e <= 1e-3, "trial %d: mean keypoint error %.3g mm", t, 1e3 * e);
+        for (int d = 6; d < m->ndof; d++) {
+            if (m->dofs[d].axis == 2) continue; /* twist is unobservable from a straight thumb */
+            ang_sum += fabs(est[d] - theta[d]);
+            n_ang++;
+        }
+    }
+    *mean_kp_mm = 1e3 * kp_sum / trials;
+    *mean_angle_deg = ang_sum / n_ang * 180 / 3.14159265358979;
+    hs_model_destroy(m);
+}
+
+static void test_ik_exact(void) {
+    double kp, ang;
+    run_ik_trials(0, &kp, &ang);
+    fprintf(stderr, "  exact keypoints: mean keypoint error %.4f mm, mean |joint angle error| %.3f deg\n", kp, ang);
+    CHECK(kp <= 1.0);
+}
+
+static void test_ik_noisy(void) {
+    double kp, ang;
+    run_ik_trials(1, &kp, &ang);
+    fprintf(stderr, "  10 mm keypoint noise: mean error to true keypoints %.2f mm, mean |joint angle error| %.2f deg\n", kp, ang);
+    CHECKF(ang <= 10.0, "mean joint angle error %.2f deg", ang);
+}
+
+static void test_ik_arguments(void) {
+    hs_model *m = NULL;
+    CHECK_OK(tm_make_synthetic(1, 22, &m));
+    double beta[1] = {1}, kp[75] = {0}, th[HS__MAX_DOFS];
+    int32_t present[25] = {0};
+    present[0] = present[6] = present[11] = present[16] = 1;
+    CHECK_ERR(hs_model_fit_keypoints(m, beta, 1, kp, 75, present, 25, 0, th, m->ndof, NULL), HS_ERR_INVALID_ARGUMENT);
+    CHECK(strstr(hs_last_error(), "at least 4") != NULL);
+    present[21] = 1;
+    present[0] = 0;
+    CHECK_ERR(hs_model_fit_keypoints(m, beta, 1, kp, 75, present, 25, 0, th, m->ndof, NULL), HS_ERR_INVALID_ARGUMENT);
+    CHECK(strstr(hs_last_error(), "wrist") != NULL);
+    present[0] = 1;
+    kp[3 * 16 + 1] = NAN;
+    CHECK_ERR(hs_model_fit_keypoints(m, beta, 1, kp, 75, present, 25, 0, th, m->ndof, NULL), HS_ERR_INVALID_ARGUMENT);
+    CHECK(strstr(hs_last_error(), "ring-finger-phalanx-proximal") != NULL);
+    kp[3 * 16 + 1] = 0;
+    CHECK_ERR(hs_model_fit_keypoints(m, beta, 1, kp, 74, present, 25, 0, th, m->ndof, NULL), HS_ERR_BUFFER_TOO_SMALL);
+    CHECK_ERR(hs_model_fit_keypoints(m, beta, 1, kp, 75, present, 25, 0, th, m->ndof - 1, NULL), HS_ERR_BUFFER_TOO_SMALL);
+    CHECK_ERR(hs_model_fit_keypoints(NULL, beta, 1, kp, 75, present, 25, 0, th, m->ndof, NULL), HS_ERR_INVALID_ARGUMENT);
+    /* all keypoints at one spot: degenerate, but still an answer, not a crash */
+    CHECK_OK(hs_model_fit_keypoints(m, beta, 1, kp, 75, present, 25, 0, th, m->ndof, NULL));
+    hs_model_destroy(m);
+}
+
+int main(void) {
+    RUN(test_rotvec_roundtrip);
+    RUN(test_ik_exact);
+    RUN(test_ik_noisy);
+    RUN(test_ik_arguments);
+    return test_summary();
+}

@@ -1,0 +1,26 @@
+#!/usr/bin/env bash
+# All of handshape's tests, from a fresh Debian 12 machine:
+# installs what is missing, builds a normal and an ASan+UBSan build (warnings
+# are errors), and runs every test in both.
+set -euo pipefail
+here="$(cd "$(dirname "$0")/.." && pwd)"
+cd "$here"
+jobs="${HS_JOBS:-2}"
+
+tools/install_deps.sh all
+
+run_build() { # dir, extra cmake args...
+  local dir="$1"; shift
+  cmake -S . -B "$dir" -DHS_WERROR=ON "$@" >/dev/null
+  cmake --build "$dir" -j"$jobs" >/dev/null
+}
+
+echo "== release build"
+run_build build -DCMAKE_BUILD_TYPE=Release
+(cd build && ctest --output-on-failure -j"$jobs")
+
+echo "== sanitized build (AddressSanitizer + UndefinedBehaviorSanitizer)"
+run_build build-asan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DHS_SANITIZE=ON
+export ASAN_OPTIONS="detect_leaks=1:abort_on_error=0:halt_on_error=1"
+export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
+(cd build-asan && ctest --output-on-failure -j"$jobs")
