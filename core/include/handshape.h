@@ -230,15 +230,18 @@ HS_API hs_status hs_surface_evaluate(const hs_surface *surface, const double *co
  * neighbour across the crossed edge with the rest of the step, turned so that
  * its direction on the surface is kept (the tangent planes of the limit
  * surface agree along the edge). A step stops at a boundary (the wrist
- * opening). The control points define the surface on which directions are
- * kept. */
+ * opening), and after 256 edge crossings. The control points define the
+ * surface on which directions are kept. Steps must be finite; every
+ * coordinate stays valid. */
 HS_API hs_status hs_surface_walk(const hs_surface *surface, const double *control_points,
                                  size_t control_count, size_t n, int32_t *faces, double *ab,
                                  const double *steps);
 
 /* Dense uniform sample of the surface: each face is split into
- * density*density sub-triangles of its parameter domain, and one sample is
- * taken at each one's centroid. Outputs hold capacity samples: faces,
+ * density*density sub-triangles of its parameter domain (1 <= density <=
+ * 1024), and one sample is taken at each one's centroid; samples come face
+ * by face. Normals are (dS/da x dS/db) normalized, outward for
+ * counter-clockwise faces. Outputs hold capacity samples: faces,
  * ab (2 per sample), positions and unit normals (3 per sample; normals may
  * be NULL). *count receives num_faces * density^2; if that exceeds
  * capacity, nothing is written and HS_ERR_BUFFER_TOO_SMALL is returned (pass
@@ -257,7 +260,9 @@ HS_API hs_status hs_surface_sample(const hs_surface *surface, const double *cont
 typedef struct hs_closest hs_closest;
 
 /* Index the surface at control_points, sampled with `density` as in
- * hs_surface_sample (4 to 8 is typical). */
+ * hs_surface_sample (4 to 8 is typical; 1 to 64 is accepted). The control
+ * points are copied; the index keeps a pointer to `surface` (for refine),
+ * so destroy the index before the surface. */
 HS_API hs_status hs_closest_create(const hs_surface *surface, const double *control_points,
                                    size_t control_count, int density, hs_closest **out);
 HS_API void hs_closest_destroy(hs_closest *index);
@@ -265,7 +270,9 @@ HS_API void hs_closest_destroy(hs_closest *index);
 /* For n query points (3n doubles), the closest sample's surface coordinate
  * (faces[n], ab[2n]), position (3n, may be NULL) and distance (n, may be NULL).
  * If refine is non-zero, each result is then moved to the local closest point
- * of the true limit surface by Gauss-Newton steps with surface walking. */
+ * of the true limit surface by up to 10 Newton / Gauss-Newton steps with
+ * surface walking; a refined result is never farther than the sample. Points
+ * must be finite. */
 HS_API hs_status hs_closest_query(const hs_closest *index, size_t n, const double *points,
                                   int refine, int32_t *faces, double *ab, double *positions,
                                   double *distances);
@@ -277,13 +284,22 @@ HS_API hs_status hs_closest_query(const hs_closest *index, size_t n, const doubl
 /* One depth frame, loaded and preprocessed: points (and unit normals) in
  * camera coordinates plus the frame's metadata and rough initialization.
  *
- * A frame is a JSON sidecar NAME.json (format "handshape.scan/1", see
- * docs/scan_format.md) with either a 16-bit greyscale depth PNG (default
+ * A frame is a JSON sidecar NAME.json (format "handshape.scan/1", design
+ * §5; fields listed below) with either a 16-bit greyscale depth PNG (default
  * NAME.png; value * depth_scale = metres along the optical axis, 0 = no
  * data) and an optional 8-bit mask (default NAME_mask.png if that file
  * exists; non-zero = hand), or "points": a PLY point cloud (ascii or
  * binary_little_endian; camera coordinates, metres). Referenced files are
  * resolved relative to the sidecar's folder.
+ *
+ * Sidecar fields: "format" (required), "intrinsics" {width, height (1..8192),
+ * fx, fy (> 0), cx, cy} (required for depth images), "depth_scale" (metres per
+ * unit, (0, 1], required for depth images), "hand" ("right" | "left"),
+ * "subject" (1..63 characters), optional "depth" / "mask" / "points" (paths),
+ * optional "init": {"keypoints": {"<WebXR joint>": [x, y, z], ...}} (camera
+ * frame, metres; the wrist and at least 4 more joints) and/or {"pose":
+ * {"theta": [...]}}, optional "ground_truth": {...} (kept, not interpreted).
+ * Duplicate keys are an error.
  *
  * Camera frame: OpenCV — x right, y down, z forward, metres. A pixel (u, v)
  * (column, row; pixel centres at integer coordinates) with depth z

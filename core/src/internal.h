@@ -112,6 +112,11 @@ const int32_t *hs__limit_face_points(const hs__limit *lim, int face, int *count)
  * Thread-safe. */
 int hs__limit_stencil(const hs__limit *lim, int face, double a, double b, int32_t *idx, double *w,
                       double *wa, double *wb);
+/* The same with second derivatives (all arrays non-NULL). The first
+ * derivatives are exact as above; the second ones are Bfr's, approximate in
+ * the Gregory corner regions (used only to speed up projections). */
+int hs__limit_stencil2(const hs__limit *lim, int face, double a, double b, int32_t *idx, double *w,
+                       double *wa, double *wb, double *waa, double *wab, double *wbb);
 
 #ifdef __cplusplus
 }
