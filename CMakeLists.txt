@@ -45,6 +45,11 @@ find_library(JANSSON_LIBRARY jansson REQUIRED)
 
 # ---- the library ------------------------------------------------------------
 file(GLOB HS_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/core/src/*.c ${CMAKE_SOURCE_DIR}/core/src/*.cpp)
+# Development aid: leave out files matching a regex (e.g. work in progress).
+set(HS_SOURCE_EXCLUDE "" CACHE STRING "Regex of library/CLI/test sources to leave out of the build")
+if(HS_SOURCE_EXCLUDE)
+  list(FILTER HS_SOURCES EXCLUDE REGEX "${HS_SOURCE_EXCLUDE}")
+endif()
 add_library(hs_objects OBJECT ${HS_SOURCES})
 target_include_directories(hs_objects PUBLIC ${CMAKE_SOURCE_DIR}/core/include
                                       PRIVATE ${CMAKE_SOURCE_DIR}/core/src ${NANOFLANN_INCLUDE_DIR}
@@ -74,6 +79,9 @@ target_link_libraries(handshape_internal PUBLIC hs_objects)
 
 # ---- command-line tool ------------------------------------------------------
 file(GLOB HS_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/core/cli/*.c)
+if(HS_SOURCE_EXCLUDE)
+  list(FILTER HS_CLI_SOURCES EXCLUDE REGEX "${HS_SOURCE_EXCLUDE}")
+endif()
 add_executable(handshape_cli ${HS_CLI_SOURCES})
 set_target_properties(handshape_cli PROPERTIES OUTPUT_NAME handshape
                                                BUILD_RPATH "$ORIGIN" INSTALL_RPATH "$ORIGIN/../lib")
@@ -82,6 +90,9 @@ target_link_libraries(handshape_cli PRIVATE handshape m)
 
 # ---- benchmarks (programs, not tests) ---------------------------------------
 file(GLOB HS_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/bench/bench_*.c)
+if(HS_SOURCE_EXCLUDE)
+  list(FILTER HS_BENCH_SOURCES EXCLUDE REGEX "${HS_SOURCE_EXCLUDE}")
+endif()
 foreach(src ${HS_BENCH_SOURCES})
   get_filename_component(name ${src} NAME_WE)
   add_executable(${name} ${src})
@@ -93,6 +104,9 @@ endforeach()
 if(HS_BUILD_TESTS)
   enable_testing()
   file(GLOB HS_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/tests/unit/test_*.c ${CMAKE_SOURCE_DIR}/tests/unit/test_*.cpp)
+  if(HS_SOURCE_EXCLUDE)
+    list(FILTER HS_TEST_SOURCES EXCLUDE REGEX "${HS_SOURCE_EXCLUDE}")
+  endif()
   foreach(src ${HS_TEST_SOURCES})
     get_filename_component(name ${src} NAME_WE)
     add_executable(${name} ${src})

@@ -90,7 +90,7 @@ static void bench_surface(const hs_model *m, const double *P, int quick, int rep
     bench_report("limit point + d/da + d/db, stencils cached", bench_median(t, reps), 1, "points", 50e-9,
                  ">= 20 M/s");
     /* (c) closest points: queries scattered around the surface (+-5 mm) */
-    const int density = 5;
+    const int density = 4; /* the learner's default: ~1.7 mm sample spacing on the template */
     t0 = bench_now();
     hs_closest *cl = NULL;
     if (hs_closest_create(srf, P, ncp, density, &cl) != HS_OK) { fprintf(stderr, "closest: %s\n", hs_last_error()); exit(1); }

@@ -24,3 +24,6 @@ run_build build-asan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DHS_SANITIZE=ON
 export ASAN_OPTIONS="detect_leaks=1:abort_on_error=0:halt_on_error=1"
 export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
 (cd build-asan && ctest --output-on-failure -j"$jobs")
+
+echo "== fuzz targets, briefly (tools/run_fuzz.sh SECONDS runs them longer)"
+tools/run_fuzz.sh "${HS_FUZZ_SECONDS:-15}"

@@ -38,17 +38,47 @@ int cli_template(int argc, char **argv) {
         rc = cli_fail("reading the template", st);
         goto done;
     }
+    /* Proportions are measured on the limit surface (what the model is),
+     * not on the control mesh, which lies slightly outside it. */
+    hs_surface *srf = NULL;
+    size_t ns = 0;
+    const int density = 4;
+    double *sp = NULL;
+    int32_t *sf = NULL;
+    double *sab = NULL;
+    if ((st = hs_surface_create(m, &srf)) != HS_OK) { rc = cli_fail("building the limit surface", st); goto done; }
+    hs_surface_sample(srf, v, 3 * (size_t)nv, density, 0, NULL, NULL, NULL, NULL, &ns);
+    sp = malloc(sizeof(double) * 3 * ns);
+    sf = malloc(sizeof(int32_t) * ns);
+    sab = malloc(sizeof(double) * 2 * ns);
+    if (!sp || !sf || !sab ||
+        (st = hs_surface_sample(srf, v, 3 * (size_t)nv, density, ns, sf, sab, sp, NULL, &ns)) != HS_OK) {
+        rc = sp && sf && sab ? cli_fail("sampling the limit surface", st) : 1;
+        hs_surface_destroy(srf);
+        free(sp); free(sf); free(sab);
+        goto done;
+    }
+    hs_surface_destroy(srf);
     double lo[3] = {INFINITY, INFINITY, INFINITY}, hi[3] = {-INFINITY, -INFINITY, -INFINITY};
-    for (int i = 0; i < nv; i++)
-        for (int e = 0; e < 3; e++) { lo[e] = fmin(lo[e], v[3 * i + e]); hi[e] = fmax(hi[e], v[3 * i + e]); }
     int ip = hs_joint_index("index-finger-phalanx-proximal"), pp = hs_joint_index("pinky-finger-phalanx-proximal");
+    double y_mcp = 0.5 * (j[3 * ip + 1] + j[3 * pp + 1]), x_lo = INFINITY, x_hi = -INFINITY;
+    double x_min = j[3 * ip] - 0.02, x_max = j[3 * pp] + 0.02; /* keep the thumb out of the palm width */
+    for (size_t i = 0; i < ns; i++) {
+        const double *q = &sp[3 * i];
+        for (int e = 0; e < 3; e++) { lo[e] = fmin(lo[e], q[e]); hi[e] = fmax(hi[e], q[e]); }
+        if (fabs(q[1] - y_mcp) < 0.003 && q[0] > x_min && q[0] < x_max) {
+            x_lo = fmin(x_lo, q[0]);
+            x_hi = fmax(x_hi, q[0]);
+        }
+    }
+    free(sp); free(sf); free(sab);
     printf("template hand (right): %d vertices, %d triangles, %d joints, %d pose DOFs\n", nv, nf, nj,
            hs_model_num_pose_dofs(m));
-    printf("  hand length (wrist joint to middle fingertip): %.1f cm\n", 100 * (hi[1] - j[1]));
-    printf("  knuckle span (index to pinky MCP centres):      %.1f cm\n",
-           100 * hypot(j[3 * ip] - j[3 * pp], j[3 * ip + 1] - j[3 * pp + 1]));
-    printf("  bounding box: %.1f x %.1f x %.1f cm\n", 100 * (hi[0] - lo[0]), 100 * (hi[1] - lo[1]),
-           100 * (hi[2] - lo[2]));
+    printf("  measured on the Loop limit surface (%zu samples):\n", ns);
+    printf("    hand length, wrist joint to middle fingertip: %.1f cm\n", 100 * (hi[1] - j[1]));
+    printf("    palm breadth at the knuckles:                 %.1f cm\n", 100 * (x_hi - x_lo));
+    printf("    bounding box:                                 %.1f x %.1f x %.1f cm\n",
+           100 * (hi[0] - lo[0]), 100 * (hi[1] - lo[1]), 100 * (hi[2] - lo[2]));
     if (out) {
         if ((st = hs_mesh_write(out, v, 3 * (size_t)nv, f, 3 * (size_t)nf)) != HS_OK) {
             rc = cli_fail("writing the mesh", st);

@@ -12,7 +12,7 @@
 #include <vector>
 
 #ifndef HS__KDTREE_LEAF
-#define HS__KDTREE_LEAF 12 /* points per leaf */
+#define HS__KDTREE_LEAF 16 /* points per leaf */
 #endif
 
 namespace {

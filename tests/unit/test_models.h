@@ -21,7 +21,7 @@ static const double tm_joints[HS_NUM_JOINTS * 3] = {
     0.022, 0.008, 0.001, 0.040, 0.078, 0.001, 0.044, 0.112, 0.000, 0.046, 0.132, 0.000, 0.047, 0.150, -0.001,
 };
 
-static int tm_make_synthetic(int K, unsigned long long seed, hs_model **out) {
+static inline int tm_make_synthetic(int K, unsigned long long seed, hs_model **out) {
     tu_rng rng = {seed};
     const int nv = 240;
     int32_t faces[3 * 80];
@@ -56,7 +56,7 @@ static int tm_make_synthetic(int K, unsigned long long seed, hs_model **out) {
 }
 
 /* A random pose within the limits (global rotation anywhere). */
-static void tm_random_pose(const hs_model *m, tu_rng *rng, double *theta) {
+static inline void tm_random_pose(const hs_model *m, tu_rng *rng, double *theta) {
     for (int d = 0; d < m->ndof; d++) {
         const hs__dof *q = &m->dofs[d];
         if (q->kind == HS__DOF_TRANSLATION) theta[d] = 0.2 * (tu_uniform(rng) - 0.5) + (d == 2 ? 0.5 : 0);

@@ -1,0 +1,22 @@
+/*
+ * model_template.c — the bare template as a model: K = 1, V_1 = the template
+ * mesh, L_1 = its joints, the template's skinning and the default DOF table.
+ */
+#include "model.h"
+#include "skeleton.h"
+#include "template_hand.h"
+
+hs_status hs_model_create_template(hs_model **out) {
+    const char *fn = "hs_model_create_template";
+    HS_TRY(hs__check_ptr(out, fn, "out"));
+    hs__template_data t = {0};
+    hs_status st = hs__template_build(&t);
+    if (st == HS_OK) {
+        hs__model_parts p = {t.nv, t.nf, 1, hs__dof_table_size(), t.faces, t.verts, t.joints,
+                             t.skin_joint, t.skin_weight, hs__dof_table_get()};
+        st = hs__model_create(&p, out);
+    }
+    hs__template_free(&t);
+    if (st == HS_OK) hs__clear_error();
+    return st;
+}
