@@ -18,12 +18,17 @@ run_build() { # dir, extra cmake args...
 echo "== release build"
 run_build build -DCMAKE_BUILD_TYPE=Release
 (cd build && ctest --output-on-failure -j"$jobs")
+n_release=$(cd build && ctest -N | sed -n 's/^Total Tests: //p')
 
 echo "== sanitized build (AddressSanitizer + UndefinedBehaviorSanitizer)"
 run_build build-asan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DHS_SANITIZE=ON
 export ASAN_OPTIONS="detect_leaks=1:abort_on_error=0:halt_on_error=1"
 export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
 (cd build-asan && ctest --output-on-failure -j"$jobs")
+n_asan=$(cd build-asan && ctest -N | sed -n 's/^Total Tests: //p')
 
 echo "== fuzz targets, briefly (tools/run_fuzz.sh SECONDS runs them longer)"
 tools/run_fuzz.sh "${HS_FUZZ_SECONDS:-15}"
+
+# Reached only if everything above passed (set -e): one closing line.
+echo "summary: $((n_release + n_asan + 2)) passed, 0 failed (release ${n_release}, sanitized ${n_asan}, fuzz targets 2)"
