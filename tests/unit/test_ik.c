@@ -40,10 +40,13 @@ static void test_rotvec_roundtrip(void) {
     }
 }
 
-static void run_ik_trials(int noisy, double *mean_kp_mm, double *mean_angle_deg) {
+static void run_ik_trials(int noisy, int use_template, double *mean_kp_mm, double *mean_angle_deg) {
     hs_model *m = NULL;
-    CHECK_OK(tm_make_synthetic(1, 21, &m));
+    if (use_template) CHECK_OK(hs_model_create_template(&m));
+    else CHECK_OK(tm_make_synthetic(1, 21, &m));
     if (!m) return;
+    size_t nv3 = 3 * (size_t)m->nv;
+    double *V = malloc(sizeof(double) * nv3);
     tu_rng rng = {noisy ? 77 : 42};
     double beta[1] = {1}, kp_sum = 0, ang_sum = 0;
     int n_ang = 0, trials = 60;
@@ -51,15 +54,15 @@ static void run_ik_trials(int noisy, double *mean_kp_mm, double *mean_angle_deg)
         double theta[HS__MAX_DOFS], kp[75], est[HS__MAX_DOFS], rms = 0;
         int32_t present[25];
         natural_pose(m, &rng, theta);
-        CHECK_OK(hs_model_pose(m, beta, 1, theta, m->ndof, (double[3 * 240]){0}, 3 * 240, kp, 75));
+        CHECK_OK(hs_model_pose(m, beta, 1, theta, m->ndof, V, nv3, kp, 75));
         for (int j = 0; j < 25; j++) present[j] = 1;
         if (noisy)
             for (int i = 0; i < 75; i++) kp[i] += 0.010 * gauss(&rng);
         CHECK_OK(hs_model_fit_keypoints(m, beta, 1, kp, 75, present, 25, noisy ? 0.010 : 1e-4, est, m->ndof, &rms));
-        double V[3 * 240], g[75];
-        CHECK_OK(hs_model_pose(m, beta, 1, est, m->ndof, V, 3 * 240, g, 75));
+        double g[75];
+        CHECK_OK(hs_model_pose(m, beta, 1, est, m->ndof, V, nv3, g, 75));
         double true_kp[75];
-        CHECK_OK(hs_model_pose(m, beta, 1, theta, m->ndof, V, 3 * 240, true_kp, 75));
+        CHECK_OK(hs_model_pose(m, beta, 1, theta, m->ndof, V, nv3, true_kp, 75));
         double e = 0;
         for (int j = 0; j < 25; j++) {
             double r[3];
@@ -76,21 +79,28 @@ static void run_ik_trials(int noisy, double *mean_kp_mm, double *mean_angle_deg)
     }
     *mean_kp_mm = 1e3 * kp_sum / trials;
     *mean_angle_deg = ang_sum / n_ang * 180 / 3.14159265358979;
+    free(V);
     hs_model_destroy(m);
 }
 
 static void test_ik_exact(void) {
-    double kp, ang;
-    run_ik_trials(0, &kp, &ang);
-    fprintf(stderr, "  exact keypoints: mean keypoint error %.4f mm, mean |joint angle error| %.3f deg\n", kp, ang);
-    CHECK(kp <= 1.0);
+    for (int t = 0; t < 2; t++) {
+        double kp, ang;
+        run_ik_trials(0, t, &kp, &ang);
+        fprintf(stderr, "  %s, exact keypoints: mean keypoint error %.4f mm, mean |joint angle error| %.3f deg\n",
+                t ? "template" : "synthetic rig", kp, ang);
+        CHECK(kp <= 1.0);
+    }
 }
 
 static void test_ik_noisy(void) {
-    double kp, ang;
-    run_ik_trials(1, &kp, &ang);
-    fprintf(stderr, "  10 mm keypoint noise: mean error to true keypoints %.2f mm, mean |joint angle error| %.2f deg\n", kp, ang);
-    CHECKF(ang <= 10.0, "mean joint angle error %.2f deg", ang);
+    for (int t = 0; t < 2; t++) {
+        double kp, ang;
+        run_ik_trials(1, t, &kp, &ang);
+        fprintf(stderr, "  %s, 10 mm keypoint noise: mean error to true keypoints %.2f mm, mean |joint angle error| %.2f deg\n",
+                t ? "template" : "synthetic rig", kp, ang);
+        CHECKF(ang <= 10.0, "mean joint angle error %.2f deg", ang);
+    }
 }
 
 static void test_ik_arguments(void) {
