@@ -30,7 +30,8 @@ static hs_model *template_with_components(int K) {
     unsigned long long s = 12345;
     for (size_t i = nv3; i < (size_t)K * nv3; i++) bv[i] = 0.003 * (bench_rand(&s) - 0.5);
     for (size_t i = 75; i < (size_t)K * 75; i++) bl[i] = 0.003 * (bench_rand(&s) - 0.5);
-    hs__model_parts p = {t->nv, t->nf, K, t->ndof, t->faces, bv, bl, t->skin_j, t->skin_w, t->dofs};
+    hs__model_parts p = {.nv = t->nv, .nf = t->nf, .K = K, .ndof = t->ndof, .faces = t->faces, .basis_v = bv,
+                         .basis_l = bl, .skin_j = t->skin_j, .skin_w = t->skin_w, .dofs = t->dofs};
     hs_model *m = NULL;
     if (hs__model_create(&p, &m) != HS_OK) { fprintf(stderr, "model: %s\n", hs_last_error()); exit(1); }
     free(bv); free(bl);

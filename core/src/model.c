@@ -26,6 +26,8 @@ void hs_model_destroy(hs_model *m) {
     free(m->skin_j);
     free(m->skin_w);
     free(m->dofs);
+    free(m->beta_sigma);
+    free(m->metadata);
     free(m);
 }
 
@@ -78,12 +80,14 @@ static hs_status validate_parts(const hs__model_parts *p) {
     int last_joint = 0;
     for (int d = 0; d < p->ndof; d++) {
         const hs__dof *q = &p->dofs[d];
+        if (memchr(q->name, 0, sizeof q->name) == NULL || q->name[0] == 0)
+            return hs__error(HS_ERR_FORMAT, "%s: pose DOF %d has no NUL-terminated name", fn, d);
         bool global = d < 6;
         if (global != (q->joint == -1) || q->axis < 0 || q->axis > 2 || (q->sign != 1 && q->sign != -1) ||
             (global && q->kind != (d < 3 ? HS__DOF_TRANSLATION : HS__DOF_ROTATION)) ||
             (!global && q->kind != HS__DOF_JOINT) || (global && q->axis != d % 3))
             return hs__error(HS_ERR_FORMAT, "%s: pose DOF %d (%s) has an invalid kind/joint/axis", fn, d,
-                             q->name ? q->name : "?");
+                             q->name);
         if (!global) {
             if (q->joint < 1 || q->joint >= HS_NUM_JOINTS || q->joint < last_joint)
                 return hs__error(HS_ERR_FORMAT, "%s: pose DOF %d moves joint %d out of tree order", fn, d,
@@ -93,6 +97,24 @@ static hs_status validate_parts(const hs__model_parts *p) {
         if (!(q->lower <= q->upper))
             return hs__error(HS_ERR_FORMAT, "%s: pose DOF %d has limits [%g, %g]", fn, d, q->lower,
                              q->upper);
+    }
+    if (p->beta_sigma) {
+        HS_TRY(hs__check_finite(p->beta_sigma, (size_t)p->K, fn, "beta sigma"));
+        for (int k = 0; k < p->K; k++)
+            if (p->beta_sigma[k] < 0)
+                return hs__error(HS_ERR_OUT_OF_RANGE, "%s: beta sigma[%d] = %g is negative", fn, k, p->beta_sigma[k]);
+    }
+    if (p->frames) {
+        HS_TRY(hs__check_finite(p->frames, HS_NUM_JOINTS * 9, fn, "joint frames"));
+        for (int j = 0; j < HS_NUM_JOINTS; j++) {
+            const double *F = &p->frames[9 * j];
+            for (int a = 0; a < 3; a++)
+                for (int b = 0; b < 3; b++) {
+                    double d = F[a] * F[b] + F[3 + a] * F[3 + b] + F[6 + a] * F[6 + b];
+                    if (fabs(d - (a == b)) > 1e-6)
+                        return hs__error(HS_ERR_FORMAT, "%s: frame of joint %d is not orthonormal", fn, j);
+                }
+        }
     }
     return HS_OK;
 }
@@ -110,7 +132,14 @@ hs_status hs__model_create(const hs__model_parts *p, hs_model **out) {
     m->skin_j = hs__alloc((size_t)p->nv * HS_MAX_INFLUENCES, sizeof(int32_t), "skin joints");
     m->skin_w = hs__alloc((size_t)p->nv * HS_MAX_INFLUENCES, sizeof(double), "skin weights");
     m->dofs = hs__alloc((size_t)p->ndof, sizeof(hs__dof), "pose DOFs");
-    if (!m->faces || !m->basis_v || !m->basis_l || !m->skin_j || !m->skin_w || !m->dofs) {
+    m->beta_sigma = hs__calloc((size_t)p->K, sizeof(double), "beta sigma");
+    if (p->metadata) {
+        size_t len = strlen(p->metadata);
+        m->metadata = hs__alloc(len + 1, 1, "model metadata");
+        if (m->metadata) memcpy(m->metadata, p->metadata, len + 1);
+    }
+    if (!m->faces || !m->basis_v || !m->basis_l || !m->skin_j || !m->skin_w || !m->dofs || !m->beta_sigma ||
+        (p->metadata && !m->metadata)) {
         hs_model_destroy(m);
         return HS_ERR_NO_MEMORY;
     }
@@ -120,9 +149,11 @@ hs_status hs__model_create(const hs__model_parts *p, hs_model **out) {
     memcpy(m->skin_j, p->skin_j, sizeof(int32_t) * HS_MAX_INFLUENCES * (size_t)p->nv);
     memcpy(m->skin_w, p->skin_w, sizeof(double) * HS_MAX_INFLUENCES * (size_t)p->nv);
     memcpy(m->dofs, p->dofs, sizeof(hs__dof) * (size_t)p->ndof);
-    /* Rest frames come from the mean skeleton, and stay fixed as beta varies:
-     * this keeps every derivative in beta simple (pose.h). */
-    hs__compute_rest_frames(p->basis_l, m->frames);
+    if (p->beta_sigma) memcpy(m->beta_sigma, p->beta_sigma, sizeof(double) * (size_t)p->K);
+    /* Rest frames come from the mean skeleton (or the model file), and stay
+     * fixed as beta varies: this keeps every derivative in beta simple. */
+    if (p->frames) memcpy(m->frames, p->frames, sizeof m->frames);
+    else hs__compute_rest_frames(p->basis_l, m->frames);
     *out = m;
     return HS_OK;
 }

@@ -20,8 +20,10 @@ extern "C" {
  * flexion axis; 1 = local Y, dorsal: abduction; 2 = local Z, along the bone:
  * twist); signs make positive flexion bend towards the palm. A joint's DOFs
  * apply in table order: R = R(d_first) R(d_second) ... */
+#define HS__DOF_NAME_CAP 48
+
 typedef struct hs__dof {
-    const char *name;
+    char name[HS__DOF_NAME_CAP]; /* NUL-terminated */
     int joint;
     int kind;
     int axis;
@@ -41,6 +43,9 @@ struct hs_model {
     double *skin_w;     /* HS_MAX_INFLUENCES*nv */
     double frames[HS_NUM_JOINTS * 9]; /* rest orientation of each joint, row-major, columns = local X,Y,Z */
     hs__dof *dofs;      /* ndof */
+    double *beta_sigma; /* K: the spread of each shape coefficient over the training
+                           subjects (for +-3 sigma inspection; 0 for k = 0, the mean) */
+    char *metadata;     /* NUL-terminated JSON object text (training provenance), or NULL */
 };
 
 #define HS__MAX_MODEL_VERTICES 200000
@@ -54,6 +59,10 @@ typedef struct hs__model_parts {
     const int32_t *skin_j;
     const double *skin_w;
     const hs__dof *dofs;
+    const double *beta_sigma; /* K values, or NULL for all 0 */
+    const char *metadata;     /* JSON object text, or NULL */
+    const double *frames;     /* 25 rest frames (row-major 3x3), or NULL to derive them
+                                 from the mean skeleton (basis_l's first component) */
 } hs__model_parts;
 
 /* Validate every count, index and value of the parts, then build a model. */

@@ -12,8 +12,9 @@ hs_status hs_model_create_template(hs_model **out) {
     hs__template_data t = {0};
     hs_status st = hs__template_build(&t);
     if (st == HS_OK) {
-        hs__model_parts p = {t.nv, t.nf, 1, hs__dof_table_size(), t.faces, t.verts, t.joints,
-                             t.skin_joint, t.skin_weight, hs__dof_table_get()};
+        hs__model_parts p = {.nv = t.nv, .nf = t.nf, .K = 1, .ndof = hs__dof_table_size(), .faces = t.faces,
+                             .basis_v = t.verts, .basis_l = t.joints, .skin_j = t.skin_joint,
+                             .skin_w = t.skin_weight, .dofs = hs__dof_table_get()};
         st = hs__model_create(&p, out);
     }
     hs__template_free(&t);

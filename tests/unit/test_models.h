@@ -49,7 +49,8 @@ static inline int tm_make_synthetic(int K, unsigned long long seed, hs_model **o
         for (int i = 0; i < 3 * nv; i++) bv[(size_t)k * 3 * nv + i] = 0.01 * (tu_uniform(&rng) - 0.5);
         for (int i = 0; i < 3 * HS_NUM_JOINTS; i++) bl[(size_t)k * 75 + i] = 0.01 * (tu_uniform(&rng) - 0.5);
     }
-    hs__model_parts p = {nv, 80, K, hs__dof_table_size(), faces, bv, bl, sj, sw, hs__dof_table_get()};
+    hs__model_parts p = {.nv = nv, .nf = 80, .K = K, .ndof = hs__dof_table_size(), .faces = faces, .basis_v = bv,
+                         .basis_l = bl, .skin_j = sj, .skin_w = sw, .dofs = hs__dof_table_get()};
     int st = hs__model_create(&p, out);
     free(bv); free(bl); free(sj); free(sw);
     return st;
