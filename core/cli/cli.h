@@ -14,5 +14,6 @@ int cli_fail(const char *what, hs_status st);
 
 int cli_version(int argc, char **argv);
 int cli_template(int argc, char **argv);
+int cli_synth(int argc, char **argv);
 
 #endif

@@ -188,6 +188,81 @@ HS_API hs_status hs_mesh_write(const char *path, const double *vertices, size_t 
                                const int32_t *faces, size_t faces_count);
 
 /* ------------------------------------------------------------------------ */
+/* Model files (.hsm)                                                        */
+/* ------------------------------------------------------------------------ */
+
+/* A model file holds everything a model is: topology, shape basis (K
+ * components), skinning, rest frames, pose DOF table with limits, beta sigma
+ * and metadata. Little-endian binary, versioned, with a 64-bit checksum and
+ * a table of tagged sections (readers skip tags they do not know); the
+ * layout is in docs/formats.md. Saving is deterministic: the same model
+ * gives the same bytes on every run and machine, and save -> load -> save is
+ * byte-identical. Files are at most 1 GiB; metadata at most 16 MiB. */
+
+/* Save a model to `path`, atomically: the bytes go to a temporary file in
+ * the same folder (path + ".tmp-<pid>-<n>"), which is flushed to disk and
+ * renamed over `path`; on any failure it is removed and an existing file at
+ * `path` is left untouched.
+ * Errors: HS_ERR_INVALID_ARGUMENT (NULL/empty path, a model that is not a
+ * live handle, metadata that is not a JSON object), HS_ERR_IO (the folder
+ * does not exist or is not writable, the disk is full, `path` is a folder;
+ * the message names the path and the system's reason), HS_ERR_NO_MEMORY.
+ * Safe to call concurrently on the same const model (different paths). */
+HS_API hs_status hs_model_save(const hs_model *model, const char *path);
+
+/* Load a model saved by hs_model_save. *out receives a new model the caller
+ * destroys. Every byte is validated before use, and nothing is allocated
+ * before the sizes the file declares are checked against its length.
+ * Errors: HS_ERR_IO (cannot open or read; names the path and the reason),
+ * HS_ERR_FORMAT ("not a handshape model" for a wrong magic, "truncated",
+ * "corrupt" for a checksum mismatch, a section out of bounds, overlapping,
+ * duplicated or missing, a size that does not match its counts, invalid
+ * content: the message names the path, section, field and value),
+ * HS_ERR_OUT_OF_RANGE (a count beyond the library's limits: 200000
+ * vertices, 64 components, 64 pose DOFs; an index or weight out of range),
+ * HS_ERR_UNSUPPORTED (a format version newer than this library reads, or
+ * unknown header flags), HS_ERR_NO_MEMORY. */
+HS_API hs_status hs_model_load(const char *path, hs_model **out);
+
+/* hs_model_save into a caller buffer. *size receives the file's size in
+ * bytes, also on HS_ERR_BUFFER_TOO_SMALL; pass capacity 0 (buffer may then
+ * be NULL) to ask for it. Writes nothing unless capacity >= *size. */
+HS_API hs_status hs_model_save_memory(const hs_model *model, void *buffer, size_t capacity,
+                                      size_t *size);
+
+/* hs_model_load from `size` bytes at `data` (the whole file; trailing bytes
+ * are an error). The data is not kept. Errors as hs_model_load, without
+ * HS_ERR_IO; messages say "memory buffer" where a path would be. */
+HS_API hs_status hs_model_load_memory(const void *data, size_t size, hs_model **out);
+
+/* The spread (standard deviation over the training subjects) of each shape
+ * coefficient beta_k: K values into sigma (count >= K), for +-3 sigma
+ * inspection; 0 where unknown (the template, and k = 0, the mean). */
+HS_API hs_status hs_model_get_beta_sigma(const hs_model *model, double *sigma, size_t count);
+
+/* The model's metadata (training provenance): JSON object text, or "" if
+ * it has none (or model is NULL / not a live model). Owned by the model,
+ * valid while it lives. */
+HS_API const char *hs_model_metadata(const hs_model *model);
+
+/* A model with a learned shape basis on a template's rig: the topology,
+ * skinning weights and pose DOF table of `tmpl`, and K components given as
+ * vertices (K * 3 * num_vertices(tmpl) doubles: V_1 .. V_K, V_1 the mean)
+ * and joints (K * 75 doubles: L_1 .. L_K). The joints' rest frames are
+ * derived from the new mean skeleton L_1, as for the template.
+ * beta_sigma (K values, >= 0) may be NULL (all 0); metadata (a JSON object
+ * text, <= 16 MiB) may be NULL or "". Everything is copied; *out receives a
+ * new model the caller destroys.
+ * Errors: HS_ERR_INVALID_ARGUMENT (NULL arrays, wrong counts, non-finite
+ * values, metadata that is not a JSON object), HS_ERR_OUT_OF_RANGE (K
+ * outside [1, 64], a negative sigma), HS_ERR_NO_MEMORY. */
+HS_API hs_status hs_model_create_from_basis(const hs_model *tmpl, int K, const double *vertices,
+                                            size_t vertices_count, const double *joints,
+                                            size_t joints_count, const double *beta_sigma,
+                                            size_t sigma_count, const char *metadata,
+                                            hs_model **out);
+
+/* ------------------------------------------------------------------------ */
 /* Limit surface                                                             */
 /* ------------------------------------------------------------------------ */
 
@@ -276,6 +351,100 @@ HS_API void hs_closest_destroy(hs_closest *index);
 HS_API hs_status hs_closest_query(const hs_closest *index, size_t n, const double *points,
                                   int refine, int32_t *faces, double *ab, double *positions,
                                   double *distances);
+
+/* ------------------------------------------------------------------------ */
+/* Synthetic data                                                            */
+/* ------------------------------------------------------------------------ */
+
+/* A synthetic population of depth scans with ground truth, in the dataset
+ * layout of the Scans section below (so hs_dataset_open / hs_scan_load read
+ * it as they read real data).
+ *
+ * Subjects: the template's surface refined by two uniform Loop subdivisions
+ * (about 16 times denser than the model's control mesh) and deformed
+ * non-linearly per subject: hand length 15.5-20.5 cm, per-bone length
+ * ratios, finger width and thickness scaled radially about each bone and
+ * varying along it, palm width (different at wrist and knuckles) and
+ * thickness (dorsal and palmar apart), Gaussian knuckle bumps of
+ * subject-specific height and width, fingertip pad fullness. Joints move
+ * with the bones. Poses: open, spread, fist, pinch, pointing, relaxed
+ * half-curl, thumbs-up with correlated finger joints, within the DOF
+ * limits; the camera sees the palm, the back or a side; the hand is
+ * 0.3-0.7 m away and inside the image. Depth: exact ray casting of the
+ * posed true surface plus a 15 cm forearm (not part of the true surface)
+ * and a wall 1.0-1.5 m away, then a Kinect-class sensor model: axial noise
+ * sigma = 1.2 mm + 1.9 mm (z/m - 0.4)^2 growing past 70 degrees incidence
+ * (Nguyen et al. 2012) times depth_noise, dropouts at grazing angles and
+ * silhouettes, flying pixels between hand and wall, small holes, 1 mm
+ * quantization.
+ *
+ * Output: folder/synth.json (the options and counts: the recipe), and for
+ * each subject folder/subject_XXX/ (XXX = first_subject + s, 3 digits or
+ * more) holding neutral_true.ply (the subject's neutral true surface, model
+ * frame, binary PLY) and per frame frame_YY.json + frame_YY.png (16-bit
+ * depth, depth_scale 0.001, 0 = no data) or, with full_visibility,
+ * frame_YY.ply (points with normals over the whole posed true surface) +
+ * frame_YY_true.ply (the posed true surface, camera frame, hand only). The
+ * sidecar has "init": {"keypoints": {all 25 joints, noisy, camera frame}}
+ * and "ground_truth": {"pose": {"theta"}, "keypoints" (exact), "surface",
+ * "neutral_surface", "neutral_joints", "subject_params", "hand_length",
+ * "camera_from_model", "mirrored", "forearm", "background", "sensor", ...}:
+ * theta is the template model's pose vector for the subject's
+ * neutral_joints, already in camera coordinates (theta[0..2] the wrist,
+ * theta[3..5] the model-to-camera rotation; for a left hand in the mirrored,
+ * right-hand frame hs_scan_load uses); "keypoints" are the exact posed
+ * joints (camera frame); "surface" names frame_YY_true.ply; "neutral_surface"
+ * "neutral_true.ply" (right-hand model frame; the same vertex count and
+ * triangles for every subject, so vertices correspond); camera_from_model
+ * holds "rotation" (9, row-major), "translation" (3) and "matrix" (4x4,
+ * 16 row-major; includes the X mirror of a left hand).
+ *
+ * Every file is written atomically (temporary file + rename), and a frame's
+ * sidecar last, so a frame is either complete or absent. The same options
+ * give byte-identical files on every run and machine. Existing files of
+ * the same names are replaced; others are left alone. */
+typedef struct hs_synth_options {
+    uint32_t size;              /* sizeof(hs_synth_options); smaller is HS_ERR_INVALID_ARGUMENT */
+    uint64_t seed;              /* 0: 1 */
+    int subjects;               /* 0: 20; 1..10000 */
+    int frames_per_subject;     /* 0: 5; 1..1000 */
+    int width, height;          /* pixels (0: 640 x 480); 16..8192 */
+    double fx, fy;              /* pixels (0: 475); > 0 */
+    double cx, cy;              /* pixels (0: the image centre, (width-1)/2, (height-1)/2) */
+    double depth_noise;         /* multiplier of the axial noise model (0: 1 = Kinect-class); >= 0 */
+    double keypoint_noise;      /* sigma per axis of init.keypoints, metres (0: 0.010; < 0: exact) */
+    int clean;                  /* 1: no sensor noise, dropouts, holes or flying pixels (only the
+                                   1 mm quantization) */
+    int full_visibility;        /* 1: the paper's complete-data case: frame_YY.ply points sampled
+                                   over the whole posed true surface instead of a depth image */
+    int full_points;            /* points per full-visibility frame (0: 20000); 100..1000000 */
+    int left_fraction_percent;  /* share of left-hand (mirrored) subjects, 0..100 (0: none) */
+    int first_subject;          /* index of the first subject (>= 0): populations with different
+                                   first_subject and the same seed are disjoint when their index
+                                   ranges do not overlap */
+    int no_forearm;             /* 1: do not render the forearm */
+    int no_wall;                /* 1: empty background (0 = no data) instead of a wall */
+} hs_synth_options;
+
+/* Progress of long calls: step of total done, `what` names the item
+ * ("subject_003/frame_01"). Return non-zero to cancel: the call stops
+ * before the next item with HS_ERR_CANCELLED. Called on the caller's
+ * thread. */
+typedef int (*hs_progress_fn)(void *user, int step, int total, const char *what);
+
+/* Generate a synthetic dataset into `folder` (created if missing; its
+ * parent must exist). opt may be NULL (all defaults). progress may be NULL;
+ * it is called before each frame (step = frames done) and once at the end
+ * (step = total).
+ * Errors: HS_ERR_INVALID_ARGUMENT (NULL folder, opt->size too small),
+ * HS_ERR_OUT_OF_RANGE (an option outside its range; the message names it),
+ * HS_ERR_IO (a folder or file cannot be created or written; names the path),
+ * HS_ERR_CANCELLED (the progress callback returned non-zero; frames written
+ * so far are complete), HS_ERR_NO_MEMORY. About 30 ms per frame on one
+ * core (depth frames). Not thread-safe for one folder; independent folders
+ * may be generated concurrently. */
+HS_API hs_status hs_synth_dataset(const char *folder, const hs_synth_options *opt,
+                                  hs_progress_fn progress, void *user);
 
 /* ------------------------------------------------------------------------ */
 /* Scans: depth frames in                                                    */
