@@ -58,8 +58,10 @@ static int parse_double(const char *s, const char *opt, double *out) {
 
 typedef struct prog { int last_pct; int tty; } prog;
 
-static int on_progress(void *user, int step, int total, const char *what) {
+static int on_progress(void *user, const hs_progress *pr) {
     prog *p = user;
+    int step = pr->step, total = pr->total;
+    const char *what = pr->what;
     int pct = total > 0 ? (int)(100.0 * step / total) : 100;
     if (pct != p->last_pct || step == total) {
         fprintf(stderr, "%s  synth: %3d%%  %d/%d  %-32s%s", p->tty ? "\r" : "", pct, step, total, what,

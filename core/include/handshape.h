@@ -89,6 +89,27 @@ HS_API const char *hs_status_str(hs_status status);
 HS_API const char *hs_last_error(void);
 
 /* ------------------------------------------------------------------------ */
+/* Progress and cancellation of long calls                                   */
+/* ------------------------------------------------------------------------ */
+
+/* What a long call (synthesis, learning, fitting) reports as it goes. */
+typedef struct hs_progress {
+    const char *stage;   /* what is running: "synth", "pose fit", "joint fit", ... */
+    int stage_index;     /* 0-based index of the stage, */
+    int num_stages;      /* of this many */
+    int step, total;     /* items or iterations done in this stage, of `total` (0: unknown) */
+    double cost;         /* the current energy where there is one, else 0 */
+    double elapsed;      /* seconds since the call started */
+    const char *what;    /* the current item ("subject_003/frame_01"), or "" */
+} hs_progress;
+
+/* A progress callback: called on the thread that made the call, with
+ * pointers valid only during the callback. Return non-zero to cancel: the
+ * call stops cleanly at the next safe point with HS_ERR_CANCELLED (what it
+ * had written or computed so far stays consistent, as each function says). */
+typedef int (*hs_progress_fn)(void *user, const hs_progress *progress);
+
+/* ------------------------------------------------------------------------ */
 /* Model: topology, skeleton, shape basis, skinning, pose degrees of freedom */
 /* ------------------------------------------------------------------------ */
 
@@ -426,11 +447,6 @@ typedef struct hs_synth_options {
     int no_wall;                /* 1: empty background (0 = no data) instead of a wall */
 } hs_synth_options;
 
-/* Progress of long calls: step of total done, `what` names the item
- * ("subject_003/frame_01"). Return non-zero to cancel: the call stops
- * before the next item with HS_ERR_CANCELLED. Called on the caller's
- * thread. */
-typedef int (*hs_progress_fn)(void *user, int step, int total, const char *what);
 
 /* Generate a synthetic dataset into `folder` (created if missing; its
  * parent must exist). opt may be NULL (all defaults). progress may be NULL;

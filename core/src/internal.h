@@ -47,6 +47,11 @@ hs_status hs__check_finite(const double *v, size_t n, const char *fn, const char
         if (hs__st != HS_OK) return hs__st;                                                        \
     } while (0)
 
+/* ---- time (clock.c) --------------------------------------------------- */
+
+/* Seconds on a monotonic clock (for elapsed times in progress reports). */
+double hs__now(void);
+
 /* ---- allocation (alloc.c) --------------------------------------------- */
 
 /* malloc/calloc of n elements of size sz with overflow checking; NULL (and

@@ -492,6 +492,7 @@ static hs_status write_recipe(gen *g, const char *folder) {
 
 hs_status hs_synth_dataset(const char *folder, const hs_synth_options *opt, hs_progress_fn progress, void *user) {
     const char *fn = "hs_synth_dataset";
+    const double t_start = hs__now();
     HS_TRY(hs__check_ptr(folder, fn, "folder"));
     if (!folder[0]) return hs__error(HS_ERR_INVALID_ARGUMENT, "%s: folder is empty", fn);
     if (strlen(folder) > 4000) return hs__error(HS_ERR_OUT_OF_RANGE, "%s: folder path is too long", fn);
@@ -549,7 +550,8 @@ hs_status hs_synth_dataset(const char *folder, const hs_synth_options *opt, hs_p
             char fname[32], what[80];
             padded(fname, sizeof fname, "frame_", f, fw);
             snprintf(what, sizeof what, "%s/%s", sname, fname);
-            if (progress && progress(user, step, total, what)) {
+            hs_progress pr = {"synth", 0, 1, step, total, 0.0, hs__now() - t_start, what};
+            if (progress && progress(user, &pr)) {
                 st = hs__error(HS_ERR_CANCELLED, "%s: cancelled by the progress callback at %s", fn, what);
                 goto done;
             }
@@ -561,7 +563,8 @@ hs_status hs_synth_dataset(const char *folder, const hs_synth_options *opt, hs_p
             step++;
         }
     }
-    if (progress && progress(user, total, total, "done")) {
+    hs_progress done_pr = {"synth", 0, 1, total, total, 0.0, hs__now() - t_start, "done"};
+    if (progress && progress(user, &done_pr)) {
         st = hs__error(HS_ERR_CANCELLED, "%s: cancelled by the progress callback at the end", fn);
         goto done;
     }

@@ -528,10 +528,10 @@ static void test_keypoints(void) {
 }
 
 typedef struct cancel_state { int calls, stop_at; } cancel_state;
-static int cancel_cb(void *user, int step, int total, const char *what) {
+static int cancel_cb(void *user, const hs_progress *p) {
     cancel_state *c = user;
     c->calls++;
-    return step >= c->stop_at;
+    return p->step >= c->stop_at;
 }
 
 static void test_cancel(void) {
