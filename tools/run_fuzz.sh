@@ -18,11 +18,13 @@ flags=(-std=c11 -g -O1 -fsanitize=fuzzer,address,undefined -fno-sanitize-recover
 # only the scan sources are needed (and the shared error/alloc/skeleton code)
 srcs=("$here/core/src/scan.c" "$here/core/src/scan_json.c" "$here/core/src/scan_png.c"
       "$here/core/src/scan_ply.c" "$here/core/src/preprocess.c" "$here/core/src/error.c"
-      "$here/core/src/alloc.c" "$here/core/src/skeleton.c")
+      "$here/core/src/alloc.c" "$here/core/src/skeleton.c"
+      "$here/core/src/model_file.c" "$here/core/src/model.c" "$here/core/src/pose.c") # + the .hsm loader
 libs=(-lpng -ljansson -lm)
 status=0
-for t in scan_json_png:png_json ply:ply; do
+for t in scan_json_png:png_json ply:ply hsm:hsm; do
   name="${t%%:*}"; corpus="${t##*:}"
+  maxlen=65536; [ "$name" = hsm ] && maxlen=131072 # the template seed is 104 KB
   echo "== fuzz_$name: build"
   "$CC" "${flags[@]}" "$here/tests/fuzz/fuzz_$name.c" "${srcs[@]}" "${libs[@]}" -o "$out/fuzz_$name"
   work="$out/corpus_$corpus"
@@ -30,7 +32,7 @@ for t in scan_json_png:png_json ply:ply; do
   cp -n "$here/tests/fuzz/corpus/$corpus/"* "$work/" 2>/dev/null || true
   echo "== fuzz_$name: ${secs}s"
   if ! (cd "$out" && ASAN_OPTIONS=detect_leaks=1 "./fuzz_$name" -max_total_time="$secs" \
-          -max_len=65536 -timeout=10 -rss_limit_mb=2048 "$work" > "$out/fuzz_$name.log" 2>&1); then
+          -max_len="$maxlen" -timeout=10 -rss_limit_mb=2048 "$work" > "$out/fuzz_$name.log" 2>&1); then
     echo "fuzz_$name FAILED; see $out/fuzz_$name.log"; tail -30 "$out/fuzz_$name.log"; status=1
   else
     grep -E "^#[0-9]+.*(DONE|pulse)" "$out/fuzz_$name.log" | tail -1 || true

@@ -12,6 +12,7 @@ typedef struct cli_command {
 /* Print "handshape: <what>: <status>: <library message>" and return 1. */
 int cli_fail(const char *what, hs_status st);
 
+int cli_info(int argc, char **argv);
 int cli_version(int argc, char **argv);
 int cli_template(int argc, char **argv);
 int cli_synth(int argc, char **argv);

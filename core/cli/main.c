@@ -8,6 +8,7 @@
 #include <string.h>
 
 static const cli_command commands[] = {
+    {"info", "describe a model file (.hsm): sizes, beta sigma, mean shape, metadata", cli_info},
     {"synth", "generate a synthetic dataset of depth scans with ground truth", cli_synth},
     {"template", "build the standard template hand and write it out", cli_template},
     {"version", "print the library version", cli_version},

@@ -610,6 +610,41 @@ HS_API const char *hs_dataset_subject_name(const hs_dataset *ds, int subject);
  * for NULL or an index out of range; valid while the dataset lives. */
 HS_API const char *hs_dataset_frame_path(const hs_dataset *ds, int subject, int frame);
 
+/* ------------------------------------------------------------------------ */
+/* Learning                                                                  */
+/* ------------------------------------------------------------------------ */
+
+/* How a model is learned from a dataset. */
+typedef enum hs_learn_method {
+    HS_LEARN_JOINT = 0,   /* the paper's: one robust energy over all scans, all unknowns jointly */
+    HS_LEARN_PCA = 1,     /* baseline: complete each subject separately, then PCA */
+    HS_LEARN_TEMPLATE = 2 /* baseline: the template alone, with a global scale (K = 2) */
+} hs_learn_method;
+
+/* Options of hs_learn. Zero-initialize, set size; 0 means the default. */
+typedef struct hs_learn_options {
+    uint32_t size;       /* sizeof(hs_learn_options) */
+    int components;      /* K, including the mean (0: 6), 1..64 */
+    int method;          /* hs_learn_method (0: joint) */
+    int max_points;      /* points per frame after preprocessing (0: 1000) */
+    int iterations;      /* Levenberg-Marquardt iterations per round (0: 10) */
+    int rounds;          /* rounds of the joint stage, correspondences re-anchored between (0: 3) */
+    double robust_scale; /* metres: scale of the Cauchy kernel on point distances (0: 0.005) */
+    int fixed_weights;   /* 1: keep the template's skinning weights (0: learn them) */
+    int threads;         /* worker threads (0: 2) */
+} hs_learn_options;
+
+/* Learn a model from a dataset (hs_dataset_open): every frame is loaded and
+ * preprocessed, initialized from its keypoints, and the energy of
+ * docs/learning.md is minimized. *out receives a new model with K
+ * components whose beta_sigma are the spreads over the training subjects.
+ * progress (may be NULL) is called after every solver iteration with the
+ * stage, iteration and cost; non-zero cancels (HS_ERR_CANCELLED, nothing is
+ * returned). Uses `threads` threads; blocks the caller until done (run it on
+ * a worker thread to keep a UI responsive). Needs at least 2 subjects. */
+HS_API hs_status hs_learn(const hs_dataset *dataset, const hs_learn_options *options,
+                          hs_progress_fn progress, void *user, hs_model **out);
+
 #ifdef __cplusplus
 }
 #endif
