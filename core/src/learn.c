@@ -1,0 +1,372 @@
+/*
+ * learn.c — learning a hand shape model from many subjects' partial scans
+ * (and the baselines it is compared with), and fitting a model to new frames.
+ *
+ * Joint learning (the paper's method), in stages, the last one joint:
+ *  1. pose fit: every frame's pose and correspondences on the template;
+ *  2. subject fit: each subject's own neutral mesh and skeleton (a free,
+ *     smooth deformation of the template) with its frames' poses;
+ *  3. PCA over the subjects' shapes gives a starting basis (mean + K-1
+ *     modes) and each subject's beta: this is where the PCA baseline stops;
+ *  4. joint fit: bases V_k, L_k, skinning weights, every beta, every pose and
+ *     every correspondence together, with re-anchoring between rounds.
+ */
+#include "learn.h"
+
+#include "linalg.h"
+#include "skeleton.h"
+
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+static void options_defaults(const hs_learn_options *in, hs_learn_options *o) {
+    memset(o, 0, sizeof *o);
+    if (in) memcpy(o, in, in->size < sizeof *o ? in->size : sizeof *o);
+    o->size = sizeof *o;
+    if (o->components == 0) o->components = 6;
+    if (o->max_points == 0) o->max_points = 1000;
+    if (o->iterations == 0) o->iterations = 10;
+    if (o->rounds == 0) o->rounds = 3;
+    if (o->robust_scale == 0) o->robust_scale = 0.005;
+    if (o->threads == 0) o->threads = 2;
+}
+
+static hs_status check_options(const hs_learn_options *o, const char *fn) {
+    if (o->components < 1 || o->components > HS__MAX_COMPONENTS)
+        return hs__error(HS_ERR_OUT_OF_RANGE, "%s: components = %d is outside [1, %d]", fn, o->components,
+                         HS__MAX_COMPONENTS);
+    if (o->method < HS_LEARN_JOINT || o->method > HS_LEARN_TEMPLATE)
+        return hs__error(HS_ERR_OUT_OF_RANGE, "%s: method = %d is not an hs_learn_method", fn, o->method);
+    if (o->max_points < 10 || o->max_points > 100000)
+        return hs__error(HS_ERR_OUT_OF_RANGE, "%s: max_points = %d is outside [10, 100000]", fn, o->max_points);
+    if (o->iterations < 1 || o->iterations > 1000 || o->rounds < 1 || o->rounds > 100)
+        return hs__error(HS_ERR_OUT_OF_RANGE, "%s: iterations = %d / rounds = %d out of range", fn, o->iterations,
+                         o->rounds);
+    if (!(o->robust_scale >= 0 && o->robust_scale < 1))
+        return hs__error(HS_ERR_OUT_OF_RANGE, "%s: robust_scale = %g m is outside [0, 1)", fn, o->robust_scale);
+    if (o->threads < 1 || o->threads > 64)
+        return hs__error(HS_ERR_OUT_OF_RANGE, "%s: threads = %d is outside [1, 64]", fn, o->threads);
+    return HS_OK;
+}
+
+/* A view of one subject's frames (they are contiguous in d). */
+typedef struct subject_view {
+    hs__frames d;
+    int f0;
+    size_t n0;
+} subject_view;
+
+static hs_status subject_frames(const hs__frames *all, int s, const double *theta, int ndof, subject_view *v) {
+    memset(v, 0, sizeof *v);
+    int f0 = -1, f1 = -1;
+    for (int f = 0; f < all->F; f++)
+        if (all->frame_subject[f] == s) { if (f0 < 0) f0 = f; f1 = f + 1; }
+    if (f0 < 0) return hs__error(HS_ERR_INVALID_ARGUMENT, "subject %d has no frames", s);
+    v->f0 = f0;
+    v->n0 = all->frame_first[f0];
+    v->d.S = 1;
+    v->d.F = f1 - f0;
+    v->d.N = all->frame_first[f1] - v->n0;
+    v->d.x = all->x + 3 * v->n0;
+    v->d.frame_subject = hs__calloc((size_t)v->d.F, sizeof(int32_t), "subject frames");
+    v->d.frame = hs__alloc(v->d.N, sizeof(int32_t), "subject point frames");
+    v->d.theta0 = hs__alloc((size_t)v->d.F * ndof, sizeof(double), "subject poses");
+    v->d.frame_first = hs__alloc((size_t)v->d.F + 1, sizeof(size_t), "subject frame offsets");
+    if (!v->d.frame_subject || !v->d.frame || !v->d.theta0 || !v->d.frame_first) return HS_ERR_NO_MEMORY;
+    for (size_t n = 0; n < v->d.N; n++) v->d.frame[n] = all->frame[v->n0 + n] - f0;
+    for (int f = 0; f <= v->d.F; f++) v->d.frame_first[f] = all->frame_first[f0 + f] - v->n0;
+    memcpy(v->d.theta0, theta + (size_t)f0 * ndof, sizeof(double) * (size_t)v->d.F * ndof);
+    return HS_OK;
+}
+
+static void subject_view_free(subject_view *v) {
+    free(v->d.frame_subject); free(v->d.frame); free(v->d.theta0); free(v->d.frame_first);
+}
+
+/* PCA over subjects: X is S x D (row per subject). Writes the mean and K-1
+ * modes scaled to one standard deviation over the subjects into basis
+ * (K x D), and beta (S x K, beta_s1 = 1, unit variance per mode). */
+static hs_status pca(int S, size_t D, const double *X, int K, double *basis, double *beta) {
+    double *mean = basis;
+    memset(basis, 0, sizeof(double) * (size_t)K * D);
+    for (int s = 0; s < S; s++)
+        for (size_t i = 0; i < D; i++) mean[i] += X[(size_t)s * D + i] / S;
+    double *G = hs__calloc((size_t)S * S, sizeof(double), "Gram matrix");
+    double *U = hs__alloc((size_t)S * S, sizeof(double), "eigenvectors");
+    double *ev = hs__alloc((size_t)S, sizeof(double), "eigenvalues");
+    if (!G || !U || !ev) { free(G); free(U); free(ev); return HS_ERR_NO_MEMORY; }
+    for (int a = 0; a < S; a++)
+        for (int b = a; b < S; b++) {
+            double acc = 0;
+            for (size_t i = 0; i < D; i++)
+                acc += (X[(size_t)a * D + i] - mean[i]) * (X[(size_t)b * D + i] - mean[i]);
+            G[a * S + b] = G[b * S + a] = acc;
+        }
+    hs__sym_eigen(S, G, ev, U);
+    for (int s = 0; s < S; s++) {
+        beta[(size_t)s * K] = 1.0;
+        for (int k = 1; k < K; k++) beta[(size_t)s * K + k] = 0.0;
+    }
+    for (int k = 1; k < K && k - 1 < S - 1; k++) {
+        double lam = ev[k - 1];
+        if (!(lam > 1e-18)) break; /* fewer real modes than asked: the rest stay zero */
+        /* direction e = Y^T u / sqrt(lam); sigma = sqrt(lam / S); mode = sigma e */
+        double scale = sqrt(lam / S) / sqrt(lam);
+        double *Bk = basis + (size_t)k * D;
+        for (int s = 0; s < S; s++) {
+            double u = U[s * S + (k - 1)];
+            for (size_t i = 0; i < D; i++) Bk[i] += scale * u * (X[(size_t)s * D + i] - mean[i]);
+            beta[(size_t)s * K + k] = sqrt((double)S) * u;
+        }
+    }
+    free(G); free(U); free(ev);
+    return HS_OK;
+}
+
+/* Build the output model from a problem's unknowns. */
+static hs_status make_model(const hs_model *tmpl, int K, const double *V, const double *L, const double *W,
+                            const double *beta, int S, const char *meta, hs_model **out) {
+    const int nv = tmpl->nv;
+    double *w = hs__alloc((size_t)nv * 4, sizeof(double), "skin weights");
+    double *sig = hs__calloc((size_t)K, sizeof(double), "beta sigma");
+    if (!w || !sig) { free(w); free(sig); return HS_ERR_NO_MEMORY; }
+    for (int i = 0; i < nv; i++) { /* clamp and renormalize: exact partition of unity */
+        double sum = 0;
+        for (int s = 0; s < 4; s++) {
+            double x = W[4 * i + s];
+            x = x < 0 ? 0 : (x > 1 ? 1 : x);
+            w[4 * i + s] = x;
+            sum += x;
+        }
+        for (int s = 0; s < 4; s++) w[4 * i + s] = sum > 0 ? w[4 * i + s] / sum : (s == 0);
+    }
+    for (int k = 1; k < K; k++) {
+        double m = 0, q = 0;
+        for (int s = 0; s < S; s++) m += beta[(size_t)s * K + k] / S;
+        for (int s = 0; s < S; s++) q += (beta[(size_t)s * K + k] - m) * (beta[(size_t)s * K + k] - m) / S;
+        sig[k] = sqrt(q);
+    }
+    hs__model_parts p = {.nv = nv, .nf = tmpl->nf, .K = K, .ndof = tmpl->ndof, .faces = tmpl->faces,
+                         .basis_v = V, .basis_l = L, .skin_j = tmpl->skin_j, .skin_w = w, .dofs = tmpl->dofs,
+                         .beta_sigma = sig, .metadata = meta, .frames = tmpl->frames};
+    hs_status st = hs__model_create(&p, out);
+    free(w); free(sig);
+    return st;
+}
+
+/* The template baseline: K = 2 with V_2 = V_1, L_2 = L_1, so beta_2 is a
+ * global scale about the wrist (V = (1 + beta_2) V_1). */
+static hs_status template_model(const hs_model *tmpl, const char *meta, hs_model **out) {
+    size_t nv3 = 3 * (size_t)tmpl->nv;
+    double *V = hs__alloc(2 * nv3, sizeof(double), "basis"), L[150];
+    if (!V) return HS_ERR_NO_MEMORY;
+    memcpy(V, tmpl->basis_v, nv3 * sizeof(double));
+    memcpy(V + nv3, tmpl->basis_v, nv3 * sizeof(double));
+    memcpy(L, tmpl->basis_l, 75 * sizeof(double));
+    memcpy(L + 75, tmpl->basis_l, 75 * sizeof(double));
+    double beta[2] = {1, 0}, sig[2] = {0, 0.1}; /* adult hand lengths vary about 10 % */
+    hs__model_parts p = {.nv = tmpl->nv, .nf = tmpl->nf, .K = 2, .ndof = tmpl->ndof, .faces = tmpl->faces,
+                         .basis_v = V, .basis_l = L, .skin_j = tmpl->skin_j, .skin_w = tmpl->skin_w,
+                         .dofs = tmpl->dofs, .beta_sigma = sig, .metadata = meta, .frames = tmpl->frames};
+    (void)beta;
+    hs_status st = hs__model_create(&p, out);
+    free(V);
+    return st;
+}
+
+hs_status hs__learn_frames(const hs_model *tmpl, const hs__frames *d, const hs_learn_options *opt, hs__run *run,
+                           hs_model **out, hs__learn_report *rep) {
+    hs_learn_options o;
+    options_defaults(opt, &o);
+    HS_TRY(check_options(&o, "hs_learn"));
+    if (rep) memset(rep, 0, sizeof *rep);
+    char meta[512];
+    const char *mname = o.method == HS_LEARN_JOINT ? "joint" : o.method == HS_LEARN_PCA ? "pca" : "template";
+    if (o.method == HS_LEARN_TEMPLATE) {
+        snprintf(meta, sizeof meta, "{\"method\": \"template\", \"subjects\": %d, \"frames\": %d}", d->S, d->F);
+        return template_model(tmpl, meta, out);
+    }
+    const int K = o.components, nv = tmpl->nv, nd = tmpl->ndof, S = d->S;
+    run->threads = o.threads;
+    run->num_stages = 2 + S + (o.method == HS_LEARN_JOINT);
+    run->stage_index = 0;
+    hs__tables t;
+    HS_TRY(hs__tables_build(tmpl, &t));
+    hs_surface *surf = NULL;
+    hs__lp lp0;
+    memset(&lp0, 0, sizeof lp0);
+    double *X = NULL, *basis = NULL, *beta = NULL, *theta = NULL, *Vb = NULL, *Lb = NULL;
+    int32_t *face = NULL;
+    double *ab = NULL;
+    const size_t D = 3 * (size_t)nv + 75;
+    hs_status st = hs_surface_create(tmpl, &surf);
+    if (st != HS_OK) goto done;
+
+    /* 1. poses on the template */
+    if ((st = hs__lp_setup(&lp0, tmpl, surf, &t, d, 1, tmpl->basis_v, tmpl->basis_l, tmpl->skin_w, NULL)) != HS_OK)
+        goto done;
+    lp0.robust_scale = o.robust_scale;
+    if ((st = hs__lp_init_correspondences(&lp0, o.threads)) != HS_OK) goto done;
+    if ((st = hs__lp_stage(&lp0, HS__FREE_THETA | HS__FREE_CORR, 2, 8, "pose fit", run)) != HS_OK) goto done;
+    if (rep) hs__lp_point_errors(&lp0, &rep->template_error, &rep->template_median, &rep->template_p95);
+
+    /* 2. each subject's own shape */
+    X = hs__alloc((size_t)S * D, sizeof(double), "subject shapes");
+    theta = hs__alloc((size_t)d->F * nd, sizeof(double), "poses");
+    face = hs__alloc(d->N, sizeof(int32_t), "faces");
+    ab = hs__alloc(2 * d->N, sizeof(double), "coordinates");
+    if (!X || !theta || !face || !ab) { st = HS_ERR_NO_MEMORY; goto done; }
+    memcpy(theta, lp0.theta, sizeof(double) * (size_t)d->F * nd);
+    memcpy(face, lp0.face, sizeof(int32_t) * d->N);
+    memcpy(ab, lp0.ab, sizeof(double) * 2 * d->N);
+    for (int s = 0; s < S; s++) {
+        subject_view v;
+        st = subject_frames(d, s, lp0.theta, nd, &v);
+        hs__lp ls;
+        memset(&ls, 0, sizeof ls);
+        if (st == HS_OK) st = hs__lp_setup(&ls, tmpl, surf, &t, &v.d, 1, tmpl->basis_v, tmpl->basis_l, tmpl->skin_w, NULL);
+        if (st == HS_OK) {
+            ls.robust_scale = o.robust_scale;
+            memcpy(ls.face, lp0.face + v.n0, sizeof(int32_t) * v.d.N);
+            memcpy(ls.ab, lp0.ab + 2 * v.n0, sizeof(double) * 2 * v.d.N);
+            char name[64];
+            snprintf(name, sizeof name, "subject fit %d/%d", s + 1, S);
+            st = hs__lp_stage(&ls, HS__FREE_THETA | HS__FREE_CORR | HS__FREE_BASIS | HS__FREE_JOINTS, 2,
+                              o.iterations, name, run);
+        }
+        if (st == HS_OK) {
+            hs__lp_get_basis(&ls, X + (size_t)s * D, X + (size_t)s * D + 3 * (size_t)nv);
+            memcpy(theta + (size_t)v.f0 * nd, ls.theta, sizeof(double) * (size_t)v.d.F * nd);
+            memcpy(face + v.n0, ls.face, sizeof(int32_t) * v.d.N);
+            memcpy(ab + 2 * v.n0, ls.ab, sizeof(double) * 2 * v.d.N);
+        }
+        hs__lp_free_state(&ls);
+        subject_view_free(&v);
+        if (st != HS_OK) goto done;
+    }
+
+    /* 3. PCA over subjects */
+    basis = hs__alloc((size_t)K * D, sizeof(double), "basis");
+    beta = hs__alloc((size_t)S * K, sizeof(double), "beta");
+    Vb = hs__alloc((size_t)K * 3 * nv, sizeof(double), "vertex basis");
+    Lb = hs__alloc((size_t)K * 75, sizeof(double), "joint basis");
+    if (!basis || !beta || !Vb || !Lb) { st = HS_ERR_NO_MEMORY; goto done; }
+    if ((st = pca(S, D, X, K, basis, beta)) != HS_OK) goto done;
+    for (int k = 0; k < K; k++) {
+        memcpy(Vb + (size_t)k * 3 * nv, basis + (size_t)k * D, sizeof(double) * 3 * (size_t)nv);
+        memcpy(Lb + (size_t)k * 75, basis + (size_t)k * D + 3 * (size_t)nv, sizeof(double) * 75);
+    }
+    run->stage_index++;
+
+    if (o.method == HS_LEARN_PCA) {
+        snprintf(meta, sizeof meta, "{\"method\": \"%s\", \"components\": %d, \"subjects\": %d, \"frames\": %d, "
+                 "\"points\": %zu}", mname, K, S, d->F, d->N);
+        st = make_model(tmpl, K, Vb, Lb, tmpl->skin_w, beta, S, meta, out);
+        goto done;
+    }
+
+    /* 4. the joint fit of everything */
+    {
+        hs__frames dj = *d;
+        dj.theta0 = theta;
+        hs__lp lp;
+        st = hs__lp_setup(&lp, tmpl, surf, &t, &dj, K, Vb, Lb, tmpl->skin_w, beta);
+        if (st != HS_OK) goto done;
+        lp.robust_scale = o.robust_scale;
+        memcpy(lp.face, face, sizeof(int32_t) * d->N);
+        memcpy(lp.ab, ab, sizeof(double) * 2 * d->N);
+        unsigned fr = HS__FREE_THETA | HS__FREE_BETA | HS__FREE_BASIS | HS__FREE_JOINTS | HS__FREE_CORR;
+        if (!o.fixed_weights) fr |= HS__FREE_WEIGHTS;
+        st = hs__lp_stage(&lp, fr, o.rounds, o.iterations, "joint fit", run);
+        if (st == HS_OK) {
+            if (rep) hs__lp_point_errors(&lp, &rep->train_error, &rep->train_median, &rep->train_p95);
+            hs__lp_get_basis(&lp, Vb, Lb);
+            snprintf(meta, sizeof meta, "{\"method\": \"%s\", \"components\": %d, \"subjects\": %d, \"frames\": %d, "
+                     "\"points\": %zu, \"seconds\": %.1f}", mname, K, S, d->F, d->N, hs__now() - run->t0);
+            st = make_model(tmpl, K, Vb, Lb, lp.W, lp.beta, S, meta, out);
+        }
+        hs__lp_free_state(&lp);
+    }
+done:
+    hs__lp_free_state(&lp0);
+    hs_surface_destroy(surf);
+    hs__tables_free(&t);
+    free(X); free(basis); free(beta); free(theta); free(face); free(ab); free(Vb); free(Lb);
+    return st;
+}
+
+hs_status hs__fit_frames(const hs_model *model, const hs__frames *d, hs__run *run, int iterations, hs__fit_result *res) {
+    const int K = model->K, nd = model->ndof;
+    hs__tables t;
+    HS_TRY(hs__tables_build(model, &t));
+    hs_surface *surf = NULL;
+    hs__lp lp;
+    memset(&lp, 0, sizeof lp);
+    hs_status st = hs_surface_create(model, &surf);
+    double *beta0 = NULL;
+    if (st == HS_OK) {
+        beta0 = hs__calloc((size_t)d->S * K, sizeof(double), "beta");
+        if (!beta0) st = HS_ERR_NO_MEMORY;
+    }
+    if (st == HS_OK) st = hs__lp_setup(&lp, model, surf, &t, d, K, model->basis_v, model->basis_l, model->skin_w, beta0);
+    if (st == HS_OK) {
+        /* the shape prior is the model's own: beta_k ~ N(0, sigma_k) */
+        run->num_stages = 2;
+        run->stage_index = 0;
+        st = hs__lp_init_correspondences(&lp, run->threads);
+    }
+    if (st == HS_OK) st = hs__lp_stage(&lp, HS__FREE_THETA | HS__FREE_CORR, 2, iterations, "pose fit", run);
+    if (st == HS_OK && K > 1)
+        st = hs__lp_stage(&lp, HS__FREE_THETA | HS__FREE_BETA | HS__FREE_CORR, 3, iterations, "shape fit", run);
+    if (st == HS_OK && res) {
+        hs__lp_point_errors(&lp, &res->mean, &res->median, &res->p95);
+        res->beta = hs__alloc((size_t)d->S * K, sizeof(double), "fitted beta");
+        res->theta = hs__alloc((size_t)d->F * nd, sizeof(double), "fitted poses");
+        res->P = hs__alloc((size_t)d->F * 3 * model->nv, sizeof(double), "fitted meshes");
+        if (!res->beta || !res->theta || !res->P) st = HS_ERR_NO_MEMORY;
+        else {
+            memcpy(res->beta, lp.beta, sizeof(double) * (size_t)d->S * K);
+            memcpy(res->theta, lp.theta, sizeof(double) * (size_t)d->F * nd);
+            for (int f = 0; f < d->F; f++)
+                memcpy(res->P + (size_t)f * 3 * model->nv, lp.cache[f].P, sizeof(double) * 3 * (size_t)model->nv);
+        }
+    }
+    hs__lp_free_state(&lp);
+    hs_surface_destroy(surf);
+    hs__tables_free(&t);
+    free(beta0);
+    return st;
+}
+
+void hs__fit_result_free(hs__fit_result *r) {
+    free(r->beta); free(r->theta); free(r->P);
+    memset(r, 0, sizeof *r);
+}
+
+hs_status hs_learn(const hs_dataset *ds, const hs_learn_options *opt, hs_progress_fn progress, void *user,
+                   hs_model **out) {
+    const char *fn = "hs_learn";
+    HS_TRY(hs__check_ptr(ds, fn, "dataset"));
+    HS_TRY(hs__check_ptr(out, fn, "out"));
+    if (opt && opt->size < sizeof(uint32_t) * 2)
+        return hs__error(HS_ERR_INVALID_ARGUMENT, "%s: options.size = %u is too small", fn, opt->size);
+    hs_learn_options o;
+    options_defaults(opt, &o);
+    HS_TRY(check_options(&o, fn));
+    hs_model *tmpl = NULL;
+    HS_TRY(hs_model_create_template(&tmpl));
+    hs__run run = {progress, user, hs__now(), 0, 1, o.threads};
+    hs__frames d;
+    hs_status st = hs__frames_load_dataset(ds, tmpl, o.max_points, progress, user, run.t0, &d);
+    if (st == HS_OK) {
+        if (d.S < 2 && o.method != HS_LEARN_TEMPLATE)
+            st = hs__error(HS_ERR_INVALID_ARGUMENT, "%s: learning needs at least 2 subjects, the dataset has %d", fn, d.S);
+        else
+            st = hs__learn_frames(tmpl, &d, &o, &run, out, NULL);
+        hs__frames_free(&d);
+    }
+    hs_model_destroy(tmpl);
+    if (st == HS_OK) hs__clear_error();
+    return st;
+}

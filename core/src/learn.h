@@ -1,0 +1,36 @@
+/*
+ * learn.h — learning (joint, and the PCA / template baselines) and fitting,
+ * on frames already in memory (the public hs_learn loads a dataset first).
+ */
+#ifndef HS_LEARN_H
+#define HS_LEARN_H
+
+#include "learn_state.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+typedef struct hs__learn_report {
+    double template_error, template_median, template_p95; /* training points to the posed template */
+    double train_error, train_median, train_p95;          /* training points to the learned model */
+} hs__learn_report;
+
+hs_status hs__learn_frames(const hs_model *tmpl, const hs__frames *d, const hs_learn_options *opt, hs__run *run,
+                           hs_model **out, hs__learn_report *rep);
+
+typedef struct hs__fit_result {
+    double mean, median, p95; /* data point to fitted surface, metres */
+    double *beta;             /* S*K */
+    double *theta;            /* F*ndof */
+    double *P;                /* F*3nv: each frame's posed control mesh */
+} hs__fit_result;
+
+/* Fit a model (bases fixed) to frames: beta per subject, theta per frame. */
+hs_status hs__fit_frames(const hs_model *model, const hs__frames *d, hs__run *run, int iterations, hs__fit_result *res);
+void hs__fit_result_free(hs__fit_result *r);
+
+#ifdef __cplusplus
+}
+#endif
+#endif

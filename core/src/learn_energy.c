@@ -1,0 +1,246 @@
+/*
+ * learn_energy.c — the data term of the learning and fitting energy: per-frame
+ * caches of the posed mesh and its derivatives, and each point's residual
+ * with its Jacobians (learn_problem.h has the notation).
+ */
+#include "learn_problem.h"
+
+#include "skeleton.h"
+
+#include <stdlib.h>
+#include <string.h>
+
+hs_status hs__lp_alloc_caches(hs__lp *lp) {
+    lp->cache = hs__calloc((size_t)lp->F, sizeof(hs__frame_cache), "frame caches");
+    if (!lp->cache) return HS_ERR_NO_MEMORY;
+    size_t nv = (size_t)lp->nv;
+    for (int f = 0; f < lp->F; f++) {
+        hs__frame_cache *c = &lp->cache[f];
+        c->P = hs__alloc(3 * nv, sizeof(double), "posed vertices");
+        c->M = hs__alloc(9 * nv, sizeof(double), "vertex Jacobians");
+        c->Jt = hs__alloc(3 * (size_t)lp->ndof * nv, sizeof(double), "pose Jacobians");
+        c->Sx = hs__alloc(12 * nv, sizeof(double), "bone transforms");
+        c->D = hs__alloc(9 * HS__MAX_VJ * nv, sizeof(double), "joint Jacobians");
+        if (!c->P || !c->M || !c->Jt || !c->Sx || !c->D) {
+            hs__lp_free_caches(lp);
+            return HS_ERR_NO_MEMORY;
+        }
+    }
+    return HS_OK;
+}
+
+void hs__lp_free_caches(hs__lp *lp) {
+    if (!lp->cache) return;
+    for (int f = 0; f < lp->F; f++) {
+        hs__frame_cache *c = &lp->cache[f];
+        free(c->P); free(c->M); free(c->Jt); free(c->Sx); free(c->D);
+    }
+    free(lp->cache);
+    lp->cache = NULL;
+}
+
+static bool on_path(int j, int m) { /* m is j or an ancestor of j */
+    for (; j >= 0; j = hs__joint_parent[j])
+        if (j == m) return true;
+    return false;
+}
+
+hs_status hs__lp_vertex_joints(hs__lp *lp) {
+    const hs_model *m = lp->model;
+    lp->vj_count = hs__calloc((size_t)lp->nv, sizeof(int32_t), "vertex joint counts");
+    lp->vj = hs__calloc((size_t)lp->nv * HS__MAX_VJ, sizeof(int32_t), "vertex joints");
+    if (!lp->vj_count || !lp->vj) return HS_ERR_NO_MEMORY;
+    for (int v = 0; v < lp->nv; v++) {
+        bool used[HS_NUM_JOINTS] = {false};
+        for (int s = 0; s < HS_MAX_INFLUENCES; s++)
+            for (int j = m->skin_j[HS_MAX_INFLUENCES * v + s]; j >= 0; j = hs__joint_parent[j]) used[j] = true;
+        int n = 0;
+        for (int j = 0; j < HS_NUM_JOINTS; j++)
+            if (used[j]) {
+                if (n == HS__MAX_VJ)
+                    return hs__error(HS_ERR_INTERNAL, "vertex %d depends on more than %d joints", v, HS__MAX_VJ);
+                lp->vj[HS__MAX_VJ * v + n++] = j;
+            }
+        lp->vj_count[v] = n;
+    }
+    return HS_OK;
+}
+
+/* neutral position of vertex i for coefficients b (K) */
+static inline void neutral_vertex(const hs__lp *lp, const double *b, int i, double *x) {
+    const int K = lp->K;
+    const double *blk = lp->V + (size_t)i * 3 * K;
+    x[0] = x[1] = x[2] = 0;
+    for (int k = 0; k < K; k++) {
+        x[0] += b[k] * blk[3 * k];
+        x[1] += b[k] * blk[3 * k + 1];
+        x[2] += b[k] * blk[3 * k + 2];
+    }
+}
+
+void hs__lp_prepare_frames(hs__lp *lp, int f0, int f1, bool jacobians) {
+    const hs_model *m = lp->model;
+    const int K = lp->K, nd = lp->ndof;
+    for (int f = f0; f < f1; f++) {
+        hs__frame_cache *c = &lp->cache[f];
+        const double *b = lp->beta + (size_t)lp->frame_subject[f] * K;
+        const double *th = lp->theta + (size_t)f * nd;
+        for (int q = 0; q < HS_NUM_JOINTS * 3; q++) {
+            double acc = 0;
+            for (int k = 0; k < K; k++) acc += b[k] * lp->L[(size_t)(q / 3) * 3 * K + 3 * k + q % 3];
+            c->L[q] = acc;
+        }
+        hs__fk fk;
+        hs__fk_compute(m, c->L, th, &fk);
+        /* -[.]x J_l for the global rotation columns */
+        for (int i = 0; i < lp->nv; i++) {
+            const int32_t *js = &m->skin_j[HS_MAX_INFLUENCES * i];
+            const double *ws = &lp->W[HS_MAX_INFLUENCES * i];
+            double x[3], S[HS_MAX_INFLUENCES][3], p[3] = {0, 0, 0}, Mi[9] = {0};
+            neutral_vertex(lp, b, i, x);
+            for (int s = 0; s < HS_MAX_INFLUENCES; s++) {
+                const double *B = &fk.B[9 * js[s]];
+                double r[3];
+                hs__v3_sub(x, &c->L[3 * js[s]], r);
+                hs__m3_mul_v(B, r, S[s]);
+                hs__v3_add(S[s], &fk.g[3 * js[s]], S[s]);
+                for (int e = 0; e < 3; e++) p[e] += ws[s] * S[s][e];
+                for (int e = 0; e < 9; e++) Mi[e] += ws[s] * B[e];
+            }
+            memcpy(&c->P[3 * i], p, sizeof p);
+            memcpy(&c->M[9 * i], Mi, sizeof Mi);
+            if (!jacobians) continue;
+            memcpy(&c->Sx[12 * i], S, sizeof S);
+            /* dP/dtheta */
+            double *J = &c->Jt[(size_t)3 * nd * i];
+            memset(J, 0, sizeof(double) * 3 * (size_t)nd);
+            double q[3];
+            hs__v3_sub(p, th, q);
+            double Kq[9] = {0, q[2], -q[1], -q[2], 0, q[0], q[1], -q[0], 0}, KJ[9];
+            hs__m3_mul(Kq, fk.Jl, KJ);
+            for (int d = 0; d < nd; d++) {
+                const hs__dof *dof = &m->dofs[d];
+                if (dof->kind == HS__DOF_TRANSLATION) J[dof->axis * nd + d] = 1;
+                else if (dof->kind == HS__DOF_ROTATION)
+                    for (int e = 0; e < 3; e++) J[e * nd + d] = KJ[3 * e + dof->axis];
+                else {
+                    const double *u = &fk.axis[3 * d], *g = &fk.g[3 * dof->joint];
+                    for (int s = 0; s < HS_MAX_INFLUENCES; s++) {
+                        if (ws[s] == 0.0 || !on_path(js[s], dof->joint)) continue;
+                        double rel[3], t[3];
+                        hs__v3_sub(S[s], g, rel);
+                        hs__v3_cross(u, rel, t);
+                        for (int e = 0; e < 3; e++) J[e * nd + d] += ws[s] * t[e];
+                    }
+                }
+            }
+            /* dP/dL_m = sum over slots whose path holds m of w (B_parent(m) - B_m) */
+            double *D = &c->D[(size_t)9 * HS__MAX_VJ * i];
+            for (int qj = 0; qj < lp->vj_count[i]; qj++) {
+                int mj = lp->vj[HS__MAX_VJ * i + qj], pm = hs__joint_parent[mj];
+                double wsum = 0;
+                for (int s = 0; s < HS_MAX_INFLUENCES; s++)
+                    if (ws[s] != 0.0 && on_path(js[s], mj)) wsum += ws[s];
+                double *Dm = D + 9 * qj;
+                for (int e = 0; e < 9; e++)
+                    Dm[e] = wsum * ((pm >= 0 ? fk.B[9 * pm + e] : 0.0) - fk.B[9 * mj + e]);
+            }
+        }
+    }
+}
+
+int hs__lp_point_joints(const hs__lp *lp, int count, const int32_t *idx, int32_t *joints) {
+    bool used[HS_NUM_JOINTS] = {false};
+    for (int c = 0; c < count; c++)
+        for (int q = 0; q < lp->vj_count[idx[c]]; q++) used[lp->vj[HS__MAX_VJ * idx[c] + q]] = true;
+    int n = 0;
+    for (int j = 0; j < HS_NUM_JOINTS; j++)
+        if (used[j]) joints[n++] = j;
+    return n;
+}
+
+void hs__lp_data_residual(const hs__lp *lp, size_t n, const double *ab, int count, const int32_t *idx,
+                          int nj, const int32_t *joints, double *r, double *J_ab, double *J_theta,
+                          double *J_beta, double **J_V, double **J_L, double **J_W) {
+    const int K = lp->K, nd = lp->ndof, f = lp->frame[n];
+    const hs__frame_cache *c = &lp->cache[f];
+    const double *b = lp->beta + (size_t)lp->frame_subject[f] * K;
+    const double pw = lp->w_data * (lp->point_weight ? lp->point_weight[n] : 1.0);
+    int32_t sidx[HS__LIMIT_MAX_CV];
+    double w[HS__LIMIT_MAX_CV], wa[HS__LIMIT_MAX_CV], wb[HS__LIMIT_MAX_CV];
+    /* a face's stencil always has the same control points in the same order,
+     * so the weights line up with idx (the residual's parameter blocks) */
+    hs__limit_stencil(lp->surf->lim, lp->face[n], ab[0], ab[1], sidx, w, wa, wb);
+    double S[3] = {0, 0, 0}, Sa[3] = {0, 0, 0}, Sb[3] = {0, 0, 0};
+    for (int q = 0; q < count; q++) {
+        const double *P = &c->P[3 * idx[q]];
+        for (int e = 0; e < 3; e++) { S[e] += w[q] * P[e]; Sa[e] += wa[q] * P[e]; Sb[e] += wb[q] * P[e]; }
+    }
+    const double *x = &lp->x[3 * n];
+    for (int e = 0; e < 3; e++) r[e] = pw * (x[e] - S[e]);
+    if (J_ab)
+        for (int e = 0; e < 3; e++) { J_ab[2 * e] = -pw * Sa[e]; J_ab[2 * e + 1] = -pw * Sb[e]; }
+    if (J_theta) {
+        memset(J_theta, 0, sizeof(double) * 3 * (size_t)nd);
+        for (int q = 0; q < count; q++) {
+            const double *Jq = &c->Jt[(size_t)3 * nd * idx[q]], s = -pw * w[q];
+            for (int e = 0; e < 3 * nd; e++) J_theta[e] += s * Jq[e];
+        }
+    }
+    if (J_V)
+        for (int q = 0; q < count; q++) {
+            if (!J_V[q]) continue;
+            const double *Mi = &c->M[9 * idx[q]];
+            for (int rr = 0; rr < 3; rr++)
+                for (int k = 0; k < K; k++)
+                    for (int cc = 0; cc < 3; cc++) J_V[q][rr * 3 * K + 3 * k + cc] = -pw * w[q] * b[k] * Mi[3 * rr + cc];
+        }
+    /* sum_q w_q D_{q,m} for each joint m of the point, shared by the L and beta Jacobians */
+    double DL[HS_NUM_JOINTS][9];
+    if (J_L || J_beta) {
+        memset(DL, 0, sizeof(double) * 9 * (size_t)nj);
+        for (int q = 0; q < count; q++) {
+            int i = idx[q];
+            const double *D = &c->D[(size_t)9 * HS__MAX_VJ * i];
+            int jq = 0;
+            for (int t = 0; t < lp->vj_count[i]; t++) {
+                int mj = lp->vj[HS__MAX_VJ * i + t];
+                while (joints[jq] != mj) jq++; /* both lists are sorted */
+                for (int e = 0; e < 9; e++) DL[jq][e] += w[q] * D[9 * t + e];
+            }
+        }
+    }
+    if (J_L)
+        for (int q = 0; q < nj; q++) {
+            if (!J_L[q]) continue;
+            for (int rr = 0; rr < 3; rr++)
+                for (int k = 0; k < K; k++)
+                    for (int cc = 0; cc < 3; cc++) J_L[q][rr * 3 * K + 3 * k + cc] = -pw * b[k] * DL[q][3 * rr + cc];
+        }
+    if (J_beta && K > 1) {
+        memset(J_beta, 0, sizeof(double) * 3 * (size_t)(K - 1));
+        for (int k = 1; k < K; k++) {
+            double acc[3] = {0, 0, 0};
+            for (int q = 0; q < count; q++) {
+                const double *Mi = &c->M[9 * idx[q]], *Vk = lp->V + (size_t)idx[q] * 3 * K + 3 * k;
+                double t[3];
+                hs__m3_mul_v(Mi, Vk, t);
+                for (int e = 0; e < 3; e++) acc[e] += w[q] * t[e];
+            }
+            for (int q = 0; q < nj; q++) {
+                const double *Lk = lp->L + (size_t)joints[q] * 3 * K + 3 * k;
+                double t[3];
+                hs__m3_mul_v(DL[q], Lk, t);
+                for (int e = 0; e < 3; e++) acc[e] += t[e];
+            }
+            for (int e = 0; e < 3; e++) J_beta[e * (K - 1) + (k - 1)] = -pw * acc[e];
+        }
+    }
+    if (J_W)
+        for (int q = 0; q < count; q++) {
+            if (!J_W[q]) continue;
+            const double *Sq = &c->Sx[12 * idx[q]];
+            for (int rr = 0; rr < 3; rr++)
+                for (int s = 0; s < HS_MAX_INFLUENCES; s++) J_W[q][rr * 4 + s] = -pw * w[q] * Sq[3 * s + rr];
+        }
+}

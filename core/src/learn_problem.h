@@ -1,0 +1,124 @@
+/*
+ * learn_problem.h — the learning (and fitting) energy as plain C data: the
+ * unknowns, the data points and their surface correspondences, the
+ * regularizer tables, and the per-frame caches the residuals read. The Ceres
+ * adapter (solver_ceres.cpp) turns it into a Ceres problem; every piece of
+ * maths is here and in learn_energy.c, in C.
+ *
+ * Energy (docs/learning.md):
+ *   E = sum_n rho(|x_n - S(u_n; P(theta_f(n); V(beta_s(n)), L(beta_s(n))))|^2)
+ *     + basis smoothness  sum_{k>=2,i} w_smooth^2 |Lap V_k[i]|^2
+ *     + mean shape        sum_i w_lap^2 |Lap V_1[i] - Lap T[i]|^2 + w_abs^2 |V_1[i] - T[i]|^2
+ *     + bones             sum_{k,m} w_bone^2 |L_k[m] - sum_i c_mi V_k[i] - [k=1] o_m|^2
+ *     + beta prior        sum_{s,k>=2} w_beta^2 beta_sk^2 + w_center^2 (sum_s beta_sk)^2
+ *     + pose              sum_{f,d} w_limit^2 viol_fd^2 + w_pose^2 ((theta_fd - mu_d) / sigma_d)^2
+ *     + skin weights      sum_i w_sum^2 (sum_s W_is - 1)^2 + w_wsmooth^2 sum_edges |W_i - W_j|^2
+ *                         + w_wtmpl^2 |W_i - W^T_i|^2,  W >= 0 (bounds)
+ * Unknowns: V_k, L_k (k = 1..K), W, beta_s (beta_s1 = 1), theta_f, u_n.
+ */
+#ifndef HS_LEARN_PROBLEM_H
+#define HS_LEARN_PROBLEM_H
+
+#include "model.h"
+#include "pose.h"
+#include "surface.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+#define HS__MAX_VJ 12 /* joints a vertex's posed position depends on (its influences' paths) */
+
+/* What a frame's residuals read, recomputed at each evaluation point. */
+typedef struct hs__frame_cache {
+    double *P;  /* 3*nv posed vertices */
+    double *M;  /* 9*nv: dP_i/dx_i = sum_s w_is B_{j_is} */
+    double *Jt; /* 3*ndof*nv: dP_i/dtheta (row-major 3 x ndof per vertex), when Jacobians are needed */
+    double *Sx; /* 12*nv: S_{j_is}(x_i) for the 4 influence slots (3 per slot) */
+    double *D;  /* 9*HS__MAX_VJ*nv: dP_i/dL_m for the vertex's joints (vj lists) */
+    double L[HS_NUM_JOINTS * 3]; /* L(beta_s) */
+} hs__frame_cache;
+
+/* Which unknowns a solve may change. */
+enum {
+    HS__FREE_THETA = 1,
+    HS__FREE_BETA = 2,
+    HS__FREE_BASIS = 4,   /* V_k */
+    HS__FREE_JOINTS = 8,  /* L_k */
+    HS__FREE_WEIGHTS = 16,
+    HS__FREE_CORR = 32
+};
+
+typedef struct hs__lp {
+    const hs_model *model; /* topology, DOF table, template skinning sparsity */
+    const hs_surface *surf;
+    int K, nv, nf, ndof;
+    int S, F;
+    const int32_t *frame_subject; /* F */
+
+    /* data: N points, each with a frame and a correspondence */
+    size_t N;
+    const double *x;      /* 3N */
+    const int32_t *frame; /* N */
+    int32_t *face;        /* N: the correspondence's face (fixed during one solve) */
+    double *ab;           /* 2N: its coordinates (unknowns) */
+    const double *point_weight; /* N or NULL: per-point data weights (1 by default) */
+
+    /* unknowns, in solver-friendly layouts */
+    double *V;     /* nv * 3K: vertex i's block is V_1[i], V_2[i], ..., V_K[i] */
+    double *L;     /* 25 * 3K: joint m's block likewise */
+    double *W;     /* nv * 4: skin weights (the model's joint slots) */
+    double *beta;  /* S * K: beta[s*K] == 1 (the mean), the rest free */
+    double *theta; /* F * ndof */
+
+    /* regularizer tables (learn.c builds them from the template) */
+    const double *T;       /* 3*nv template vertices */
+    const double *lapT;    /* 3*nv uniform Laplacian of the template */
+    const int32_t *nbr_off, *nbr; /* CSR vertex neighbours (nv + 1 offsets) */
+    const int32_t *jr_off, *jr_idx; /* CSR joint regressor: joint m ~ sum c V[idx] + o_m */
+    const double *jr_w;
+    const double *jr_o; /* 75 */
+    const double *W_tmpl; /* nv * 4 */
+    const double *pose_mu, *pose_sigma; /* ndof: the pose prior (joint DOFs only) */
+    const int32_t *edges; size_t n_edges; /* unique mesh edges (2 per edge), for weight smoothness */
+
+    /* vertex joint lists: the joints a vertex's posed position depends on */
+    int32_t *vj_count; /* nv */
+    int32_t *vj;       /* nv * HS__MAX_VJ */
+
+    /* weights of the terms */
+    double robust_scale; /* metres: Cauchy kernel scale of the data term (0: plain least squares) */
+    double w_data, w_smooth, w_lap, w_abs, w_bone, w_beta, w_center, w_limit, w_pose;
+    double w_wsum, w_wsmooth, w_wtmpl;
+
+    hs__frame_cache *cache; /* F */
+} hs__lp;
+
+/* Allocate / free the per-frame caches of a problem. */
+hs_status hs__lp_alloc_caches(hs__lp *lp);
+void hs__lp_free_caches(hs__lp *lp);
+/* Fill vj_count / vj from the model's skinning (allocates). */
+hs_status hs__lp_vertex_joints(hs__lp *lp);
+/* Recompute frame caches at the current unknowns (frames [f0, f1)); with
+ * jacobians, also dP/dtheta, S_j(x) and dP/dL. Thread-safe across disjoint
+ * frame ranges. */
+void hs__lp_prepare_frames(hs__lp *lp, int f0, int f1, bool jacobians);
+
+/* The data residual of point n at coordinate (a, b) of its face:
+ * r = w (x - S) (3 values). Jacobian outputs (each NULL to skip) are
+ * row-major with 3 rows:
+ *   J_ab: 3 x 2; J_theta: 3 x ndof; J_beta: 3 x (K-1);
+ *   J_V[c]: 3 x 3K for stencil vertex c; J_L[q]: 3 x 3K for the q-th joint of
+ *   `joints`; J_W[c]: 3 x 4 for stencil vertex c.
+ * idx / count: the face's stencil (fixed per face); joints / nj: the union
+ * of the stencil vertices' joint lists (hs__lp_point_joints). */
+void hs__lp_data_residual(const hs__lp *lp, size_t n, const double *ab, int count, const int32_t *idx,
+                          int nj, const int32_t *joints, double *r, double *J_ab, double *J_theta,
+                          double *J_beta, double **J_V, double **J_L, double **J_W);
+/* The union of the joint lists of a stencil's vertices, sorted (returns nj). */
+int hs__lp_point_joints(const hs__lp *lp, int count, const int32_t *idx, int32_t *joints);
+
+#ifdef __cplusplus
+}
+#endif
+#endif

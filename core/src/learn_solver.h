@@ -1,0 +1,37 @@
+/*
+ * learn_solver.h — the C interface of the Ceres adapter (solver_ceres.cpp):
+ * minimize the energy of an hs__lp over the unknowns a config frees.
+ */
+#ifndef HS_LEARN_SOLVER_H
+#define HS_LEARN_SOLVER_H
+
+#include "learn_problem.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+typedef struct hs__solve_config {
+    unsigned free;         /* HS__FREE_* flags */
+    int max_iterations;
+    int threads;
+    double function_tolerance; /* 0: 1e-7 */
+    /* called after each iteration; non-zero cancels (HS_ERR_CANCELLED) */
+    int (*progress)(void *user, int iteration, double cost, double elapsed);
+    void *user;
+} hs__solve_config;
+
+typedef struct hs__solve_report {
+    double initial_cost, final_cost, seconds;
+    int iterations;
+    char message[256];
+} hs__solve_report;
+
+/* Solve in place: the unknowns of lp hold the result (also on cancel: the
+ * last accepted iterate). */
+hs_status hs__solve(hs__lp *lp, const hs__solve_config *cfg, hs__solve_report *rep);
+
+#ifdef __cplusplus
+}
+#endif
+#endif

@@ -1,0 +1,227 @@
+/*
+ * learn_state.c — owning set-up of a learning / fitting problem and the
+ * steps its stages share (learn_state.h).
+ */
+#include "learn_state.h"
+
+#include "closest.h"
+
+#include <pthread.h>
+#include <stdlib.h>
+#include <string.h>
+
+void hs__lp_default_weights(hs__lp *lp) {
+    /* Residuals are scaled to millimetres (w_data = 1000 per metre): a
+     * regularizer weight of 1000 makes 1 mm of its quantity cost as much as
+     * 1 mm of one data point's residual. */
+    lp->w_data = 1000.0;
+    lp->robust_scale = 0.005;   /* Cauchy kernel at 5 mm: forearm and flying points barely pull */
+    lp->w_lap = 1000.0 * 3.0;   /* the mean keeps the template's local shape */
+    lp->w_abs = 1000.0 * 0.05;  /* ... and, weakly, its place (fixes the gauge) */
+    lp->w_smooth = 1000.0 * 3.0; /* shape modes are smooth on the mesh */
+    lp->w_bone = 1000.0 * 2.0;  /* joints follow the mesh around them */
+    lp->w_beta = 3.0;           /* beta ~ N(0, 1) per mode */
+    lp->w_center = 3.0;         /* the mean is the mean: sum over subjects of beta ~ 0 */
+    lp->w_limit = 1000.0 * 0.3; /* 0.1 rad past a limit costs 30 mm */
+    lp->w_pose = 3.0;           /* a weak prior towards mid-range */
+    lp->w_wsum = 1000.0 * 0.1;
+    lp->w_wsmooth = 1000.0 * 0.02;
+    lp->w_wtmpl = 1000.0 * 0.01;
+}
+
+void hs__lp_free_state(hs__lp *lp) {
+    hs__lp_free_caches(lp);
+    free(lp->face); free(lp->ab); free(lp->V); free(lp->L); free(lp->W); free(lp->beta); free(lp->theta);
+    free(lp->vj_count); free(lp->vj);
+    lp->face = NULL; lp->ab = NULL; lp->V = lp->L = lp->W = lp->beta = lp->theta = NULL;
+    lp->vj_count = lp->vj = NULL;
+}
+
+hs_status hs__lp_setup(hs__lp *lp, const hs_model *tmpl, const hs_surface *surf, const hs__tables *t,
+                       const hs__frames *d, int K, const double *V, const double *L, const double *W,
+                       const double *beta) {
+    memset(lp, 0, sizeof *lp);
+    const int nv = tmpl->nv, nd = tmpl->ndof;
+    lp->model = tmpl;
+    lp->surf = surf;
+    lp->K = K; lp->nv = nv; lp->nf = tmpl->nf; lp->ndof = nd;
+    lp->S = d->S; lp->F = d->F;
+    lp->frame_subject = d->frame_subject;
+    lp->N = d->N; lp->x = d->x; lp->frame = d->frame;
+    lp->T = t->T; lp->lapT = t->lapT; lp->nbr_off = t->nbr_off; lp->nbr = t->nbr;
+    lp->jr_off = t->jr_off; lp->jr_idx = t->jr_idx; lp->jr_w = t->jr_w; lp->jr_o = t->jr_o;
+    lp->W_tmpl = tmpl->skin_w; lp->pose_mu = t->pose_mu; lp->pose_sigma = t->pose_sigma;
+    lp->edges = t->edges; lp->n_edges = t->n_edges;
+    hs__lp_default_weights(lp);
+    lp->face = hs__calloc(d->N, sizeof(int32_t), "correspondence faces");
+    lp->ab = hs__calloc(2 * d->N, sizeof(double), "correspondences");
+    lp->V = hs__alloc((size_t)nv * 3 * K, sizeof(double), "shape basis");
+    lp->L = hs__alloc((size_t)HS_NUM_JOINTS * 3 * K, sizeof(double), "joint basis");
+    lp->W = hs__alloc((size_t)nv * 4, sizeof(double), "skin weights");
+    lp->beta = hs__calloc((size_t)d->S * K, sizeof(double), "shape coefficients");
+    lp->theta = hs__alloc((size_t)d->F * nd, sizeof(double), "poses");
+    if (!lp->face || !lp->ab || !lp->V || !lp->L || !lp->W || !lp->beta || !lp->theta) {
+        hs__lp_free_state(lp);
+        return HS_ERR_NO_MEMORY;
+    }
+    for (int k = 0; k < K; k++) {
+        for (int i = 0; i < nv; i++)
+            for (int e = 0; e < 3; e++) lp->V[(size_t)i * 3 * K + 3 * k + e] = V[(size_t)k * 3 * nv + 3 * i + e];
+        for (int m = 0; m < HS_NUM_JOINTS; m++)
+            for (int e = 0; e < 3; e++) lp->L[(size_t)m * 3 * K + 3 * k + e] = L[(size_t)k * 75 + 3 * m + e];
+    }
+    memcpy(lp->W, W, sizeof(double) * 4 * (size_t)nv);
+    for (int s = 0; s < d->S; s++) {
+        if (beta) memcpy(lp->beta + (size_t)s * K, beta + (size_t)s * K, sizeof(double) * K);
+        lp->beta[(size_t)s * K] = 1.0;
+    }
+    memcpy(lp->theta, d->theta0, sizeof(double) * (size_t)d->F * nd);
+    hs_status st = hs__lp_vertex_joints(lp);
+    if (st == HS_OK) st = hs__lp_alloc_caches(lp);
+    if (st != HS_OK) { hs__lp_free_state(lp); return st; }
+    hs__lp_prepare_frames(lp, 0, lp->F, false);
+    return HS_OK;
+}
+
+void hs__lp_get_basis(const hs__lp *lp, double *V, double *L) {
+    const int K = lp->K, nv = lp->nv;
+    for (int k = 0; k < K; k++) {
+        if (V)
+            for (int i = 0; i < nv; i++)
+                for (int e = 0; e < 3; e++) V[(size_t)k * 3 * nv + 3 * i + e] = lp->V[(size_t)i * 3 * K + 3 * k + e];
+        if (L)
+            for (int m = 0; m < HS_NUM_JOINTS; m++)
+                for (int e = 0; e < 3; e++) L[(size_t)k * 75 + 3 * m + e] = lp->L[(size_t)m * 3 * K + 3 * k + e];
+    }
+}
+
+/* ---- per-frame work on two threads ------------------------------------ */
+
+typedef struct job {
+    hs__lp *lp;
+    int f0, f1;
+    int init; /* 1: k-d tree start, 0: refine only */
+    hs_status st;
+} job;
+
+static size_t first_point(const hs__lp *lp, int f) {
+    /* points are stored frame by frame: binary search for the first of f */
+    size_t lo = 0, hi = lp->N;
+    while (lo < hi) {
+        size_t mid = (lo + hi) / 2;
+        if (lp->frame[mid] < f) lo = mid + 1;
+        else hi = mid;
+    }
+    return lo;
+}
+
+static void *corr_job(void *arg) {
+    job *jb = arg;
+    hs__lp *lp = jb->lp;
+    jb->st = HS_OK;
+    for (int f = jb->f0; f < jb->f1; f++) {
+        const double *P = lp->cache[f].P;
+        size_t n0 = first_point(lp, f), n1 = first_point(lp, f + 1);
+        if (jb->init) {
+            hs_closest *cl = NULL;
+            hs_status st = hs_closest_create(lp->surf, P, 3 * (size_t)lp->nv, 4, &cl);
+            if (st != HS_OK) { jb->st = st; return NULL; }
+            st = hs_closest_query(cl, n1 - n0, lp->x + 3 * n0, 1, lp->face + n0, lp->ab + 2 * n0, NULL, NULL);
+            hs_closest_destroy(cl);
+            if (st != HS_OK) { jb->st = st; return NULL; }
+        } else {
+            for (size_t n = n0; n < n1; n++)
+                hs__closest_refine(lp->surf, P, lp->x + 3 * n, &lp->face[n], &lp->ab[2 * n], 4, NULL);
+        }
+    }
+    return NULL;
+}
+
+static hs_status run_frames(hs__lp *lp, int init, int threads) {
+    int T = threads < 1 ? 1 : (threads > 8 ? 8 : threads);
+    if (T > lp->F) T = lp->F;
+    job jobs[8];
+    pthread_t tid[8];
+    for (int t = 0; t < T; t++) jobs[t] = (job){lp, lp->F * t / T, lp->F * (t + 1) / T, init, HS_OK};
+    int started = 0;
+    for (int t = 1; t < T; t++)
+        if (pthread_create(&tid[t], NULL, corr_job, &jobs[t]) == 0) started |= 1 << t;
+        else corr_job(&jobs[t]); /* no thread: do it here */
+    corr_job(&jobs[0]);
+    for (int t = 1; t < T; t++)
+        if (started & (1 << t)) pthread_join(tid[t], NULL);
+    for (int t = 0; t < T; t++)
+        if (jobs[t].st != HS_OK) return jobs[t].st;
+    return HS_OK;
+}
+
+hs_status hs__lp_init_correspondences(hs__lp *lp, int threads) {
+    hs__lp_prepare_frames(lp, 0, lp->F, false);
+    return run_frames(lp, 1, threads);
+}
+
+void hs__lp_reanchor(hs__lp *lp, int threads) {
+    hs__lp_prepare_frames(lp, 0, lp->F, false);
+    run_frames(lp, 0, threads); /* refine-only jobs cannot fail */
+}
+
+/* ---- stages -------------------------------------------------------------- */
+
+typedef struct stage_ctx {
+    hs__run *run;
+    const char *name;
+    int round, rounds, iters;
+} stage_ctx;
+
+static int on_iteration(void *user, int iteration, double cost, double elapsed) {
+    (void)elapsed;
+    stage_ctx *c = user;
+    if (!c->run->progress) return 0;
+    hs_progress p = {c->name, c->run->stage_index, c->run->num_stages, c->round * c->iters + iteration,
+                     c->rounds * c->iters, cost, hs__now() - c->run->t0, ""};
+    return c->run->progress(c->run->user, &p);
+}
+
+hs_status hs__lp_stage(hs__lp *lp, unsigned free, int rounds, int iters, const char *name, hs__run *run) {
+    stage_ctx ctx = {run, name, 0, rounds, iters};
+    hs__solve_config cfg = {free, iters, run->threads, 1e-6, on_iteration, &ctx};
+    for (int r = 0; r < rounds; r++) {
+        ctx.round = r;
+        if (free & HS__FREE_CORR) hs__lp_reanchor(lp, run->threads);
+        hs__solve_report rep;
+        HS_TRY(hs__solve(lp, &cfg, &rep));
+    }
+    if (free & HS__FREE_CORR) hs__lp_reanchor(lp, run->threads);
+    run->stage_index++;
+    return HS_OK;
+}
+
+static int cmp_double(const void *a, const void *b) {
+    double x = *(const double *)a, y = *(const double *)b;
+    return x < y ? -1 : x > y;
+}
+
+void hs__stats(double *v, size_t n, double *mean, double *median, double *p95) {
+    if (n == 0) { *mean = *median = *p95 = 0; return; }
+    double s = 0;
+    for (size_t i = 0; i < n; i++) s += v[i];
+    qsort(v, n, sizeof(double), cmp_double);
+    *mean = s / (double)n;
+    *median = v[n / 2];
+    *p95 = v[(size_t)(0.95 * (double)(n - 1))];
+}
+
+void hs__lp_point_errors(hs__lp *lp, double *mean, double *median, double *p95) {
+    hs__lp_reanchor(lp, 2);
+    double *e = malloc(sizeof(double) * (lp->N ? lp->N : 1));
+    if (!e) { *mean = *median = *p95 = NAN; return; }
+    for (size_t n = 0; n < lp->N; n++) {
+        double p[3], r[3];
+        hs__surface_eval1(lp->surf, lp->cache[lp->frame[n]].P, lp->face[n], lp->ab[2 * n], lp->ab[2 * n + 1], p,
+                          NULL, NULL);
+        hs__v3_sub(&lp->x[3 * n], p, r);
+        e[n] = hs__v3_norm(r);
+    }
+    hs__stats(e, lp->N, mean, median, p95);
+    free(e);
+}

@@ -1,0 +1,437 @@
+/*
+ * solver_ceres.cpp — the adapter over Ceres Solver: turns an hs__lp (the
+ * learning / fitting energy as C data, learn_problem.h) into a Ceres problem
+ * and solves it with Levenberg-Marquardt, correspondences eliminated by a
+ * Schur complement. All maths of the data term is in learn_energy.c; the
+ * regularizers here are linear terms with constant Jacobians.
+ *
+ * No Ceres type crosses the C interface (learn_solver.h); every exception
+ * is caught; inputs are checked before Ceres could CHECK-abort on them.
+ */
+#include "learn_solver.h"
+
+#include "skeleton.h"
+
+#include <ceres/ceres.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstring>
+#include <memory>
+#include <thread>
+#include <vector>
+
+namespace {
+
+/* (a, b) of a correspondence, kept inside its triangle: the walk across
+ * edges happens between solves (re-anchoring), since a residual's parameter
+ * blocks (the face's control points) are fixed while Ceres runs. */
+class TriangleManifold : public ceres::Manifold {
+  public:
+    int AmbientSize() const override { return 2; }
+    int TangentSize() const override { return 2; }
+    bool Plus(const double *x, const double *d, double *y) const override {
+        double a = x[0] + d[0], b = x[1] + d[1];
+        if (a < 0) a = 0;
+        if (b < 0) b = 0;
+        double s = a + b;
+        if (s > 1) { a /= s; b /= s; }
+        y[0] = a;
+        y[1] = b;
+        return true;
+    }
+    bool PlusJacobian(const double *, double *J) const override {
+        J[0] = 1; J[1] = 0; J[2] = 0; J[3] = 1;
+        return true;
+    }
+    bool Minus(const double *y, const double *x, double *d) const override {
+        d[0] = y[0] - x[0];
+        d[1] = y[1] - x[1];
+        return true;
+    }
+    bool MinusJacobian(const double *, double *J) const override {
+        J[0] = 1; J[1] = 0; J[2] = 0; J[3] = 1;
+        return true;
+    }
+};
+
+/* One data point: r = w (x - S(u; P)). Parameter blocks, in order:
+ * ab (2), theta (ndof), beta (K-1, if K > 1), V blocks of the stencil's
+ * vertices (3K each), L blocks of their joints (3K each), W blocks of the
+ * stencil's vertices (4 each). */
+class DataCost : public ceres::CostFunction {
+  public:
+    DataCost(const hs__lp *lp, size_t n, int count, const int32_t *idx)
+        : lp_(lp), n_(n), count_(count), idx_(idx, idx + count) {
+        joints_.resize(HS_NUM_JOINTS);
+        nj_ = hs__lp_point_joints(lp, count, idx, joints_.data());
+        joints_.resize((size_t)nj_);
+        set_num_residuals(3);
+        auto *sizes = mutable_parameter_block_sizes();
+        sizes->push_back(2);
+        sizes->push_back(lp->ndof);
+        if (lp->K > 1) sizes->push_back(lp->K - 1);
+        for (int c = 0; c < count; c++) sizes->push_back(3 * lp->K);
+        for (int q = 0; q < nj_; q++) sizes->push_back(3 * lp->K);
+        for (int c = 0; c < count; c++) sizes->push_back(4);
+    }
+    const std::vector<int32_t> &joints() const { return joints_; }
+
+    bool Evaluate(double const *const *params, double *r, double **J) const override {
+        const int K = lp_->K;
+        int off = K > 1 ? 3 : 2;
+        double *Jab = J ? J[0] : nullptr, *Jth = J ? J[1] : nullptr, *Jb = (J && K > 1) ? J[2] : nullptr;
+        double *JV[HS__LIMIT_MAX_CV], *JL[HS_NUM_JOINTS], *JW[HS__LIMIT_MAX_CV];
+        bool anyV = false, anyL = false, anyW = false;
+        for (int c = 0; c < count_; c++) { JV[c] = J ? J[off + c] : nullptr; anyV |= JV[c] != nullptr; }
+        for (int q = 0; q < nj_; q++) { JL[q] = J ? J[off + count_ + q] : nullptr; anyL |= JL[q] != nullptr; }
+        for (int c = 0; c < count_; c++) {
+            JW[c] = J ? J[off + count_ + nj_ + c] : nullptr;
+            anyW |= JW[c] != nullptr;
+        }
+        hs__lp_data_residual(lp_, n_, params[0], count_, idx_.data(), nj_, joints_.data(), r, Jab, Jth, Jb,
+                             anyV ? JV : nullptr, anyL ? JL : nullptr, anyW ? JW : nullptr);
+        return std::isfinite(r[0]) && std::isfinite(r[1]) && std::isfinite(r[2]);
+    }
+
+  private:
+    const hs__lp *lp_;
+    size_t n_;
+    int count_, nj_;
+    std::vector<int32_t> idx_, joints_;
+};
+
+/* A residual that is linear in its blocks: r = A x + c, with constant A given
+ * per block (row-major, num_residuals x block size). */
+class LinearCost : public ceres::CostFunction {
+  public:
+    LinearCost(int nres, std::vector<int> sizes, std::vector<std::vector<double>> A, std::vector<double> c)
+        : A_(std::move(A)), c_(std::move(c)) {
+        set_num_residuals(nres);
+        *mutable_parameter_block_sizes() = std::move(sizes);
+    }
+    bool Evaluate(double const *const *params, double *r, double **J) const override {
+        const int nres = num_residuals();
+        const auto &sizes = parameter_block_sizes();
+        for (int i = 0; i < nres; i++) r[i] = c_[(size_t)i];
+        for (size_t b = 0; b < sizes.size(); b++) {
+            const int sz = sizes[b];
+            const double *A = A_[b].data(), *x = params[b];
+            for (int i = 0; i < nres; i++) {
+                double acc = 0;
+                for (int j = 0; j < sz; j++) acc += A[i * sz + j] * x[j];
+                r[i] += acc;
+            }
+            if (J && J[b]) std::memcpy(J[b], A, sizeof(double) * (size_t)nres * (size_t)sz);
+        }
+        return true;
+    }
+
+  private:
+    std::vector<std::vector<double>> A_;
+    std::vector<double> c_;
+};
+
+/* Joint limits (a soft penalty outside [lower, upper]) and the pose prior on
+ * the joint DOFs of one frame: 2 residuals per joint DOF. */
+class PoseCost : public ceres::SizedCostFunction<2 * (HS__MAX_DOFS), HS__MAX_DOFS> {
+  public:
+    explicit PoseCost(const hs__lp *lp) : lp_(lp) {}
+    bool Evaluate(double const *const *params, double *r, double **J) const override {
+        const double *th = params[0];
+        const int nd = lp_->ndof;
+        if (J && J[0]) std::memset(J[0], 0, sizeof(double) * 2 * HS__MAX_DOFS * HS__MAX_DOFS);
+        for (int d = 0; d < HS__MAX_DOFS; d++) {
+            r[2 * d] = r[2 * d + 1] = 0;
+            if (d < 6 || d >= nd) continue;
+            const hs__dof &q = lp_->model->dofs[d];
+            double v = th[d], viol = v > q.upper ? v - q.upper : (v < q.lower ? v - q.lower : 0.0);
+            r[2 * d] = lp_->w_limit * viol;
+            r[2 * d + 1] = lp_->w_pose * (v - lp_->pose_mu[d]) / lp_->pose_sigma[d];
+            if (J && J[0]) {
+                J[0][(2 * d) * HS__MAX_DOFS + d] = viol != 0.0 ? lp_->w_limit : 0.0;
+                J[0][(2 * d + 1) * HS__MAX_DOFS + d] = lp_->w_pose / lp_->pose_sigma[d];
+            }
+        }
+        return true;
+    }
+
+  private:
+    const hs__lp *lp_;
+};
+
+class Callback : public ceres::EvaluationCallback {
+  public:
+    Callback(hs__lp *lp, int threads) : lp_(lp), threads_(threads) {}
+    void PrepareForEvaluation(bool jacobians, bool new_point) override {
+        if (!new_point && (!jacobians || have_jacobians_)) return;
+        const int F = lp_->F, T = std::max(1, std::min(threads_, F));
+        if (T == 1) hs__lp_prepare_frames(lp_, 0, F, jacobians);
+        else {
+            std::vector<std::thread> pool;
+            for (int t = 0; t < T; t++)
+                pool.emplace_back([=] { hs__lp_prepare_frames(lp_, F * t / T, F * (t + 1) / T, jacobians); });
+            for (auto &th : pool) th.join();
+        }
+        have_jacobians_ = jacobians;
+    }
+
+  private:
+    hs__lp *lp_;
+    int threads_;
+    bool have_jacobians_ = false;
+};
+
+class Progress : public ceres::IterationCallback {
+  public:
+    Progress(const hs__solve_config *cfg) : cfg_(cfg), t0_(std::chrono::steady_clock::now()) {}
+    ceres::CallbackReturnType operator()(const ceres::IterationSummary &s) override {
+        last_cost = s.cost;
+        iterations = s.iteration;
+        if (!cfg_->progress) return ceres::SOLVER_CONTINUE;
+        double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0_).count();
+        if (cfg_->progress(cfg_->user, s.iteration, s.cost, el)) {
+            cancelled = true;
+            return ceres::SOLVER_ABORT;
+        }
+        return ceres::SOLVER_CONTINUE;
+    }
+    bool cancelled = false;
+    double last_cost = 0;
+    int iterations = 0;
+
+  private:
+    const hs__solve_config *cfg_;
+    std::chrono::steady_clock::time_point t0_;
+};
+
+hs_status solve(hs__lp *lp, const hs__solve_config *cfg, hs__solve_report *rep) {
+    const int K = lp->K, nv = lp->nv, nd = lp->ndof;
+    const unsigned fr = cfg->free;
+    Callback cb(lp, cfg->threads);
+    ceres::Problem::Options po;
+    po.evaluation_callback = &cb;
+    po.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+    po.cost_function_ownership = ceres::TAKE_OWNERSHIP;
+    po.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+    ceres::Problem problem(po);
+    TriangleManifold tri;
+    std::unique_ptr<ceres::LossFunction> loss;
+    if (lp->robust_scale > 0) loss.reset(new ceres::CauchyLoss(lp->robust_scale * lp->w_data));
+
+    auto Vblk = [&](int i) { return lp->V + (size_t)i * 3 * K; };
+    auto Lblk = [&](int m) { return lp->L + (size_t)m * 3 * K; };
+    auto Wblk = [&](int i) { return lp->W + (size_t)i * 4; };
+    auto Bblk = [&](int s) { return lp->beta + (size_t)s * K + 1; };
+    auto Tblk = [&](int f) { return lp->theta + (size_t)f * nd; };
+
+    /* ---- data term ---- */
+    std::vector<int32_t> idx(HS__LIMIT_MAX_CV);
+    std::vector<double> w(HS__LIMIT_MAX_CV);
+    std::vector<double *> blocks;
+    for (size_t n = 0; n < lp->N; n++) {
+        int f = lp->frame[n], s = lp->frame_subject[f];
+        int count = hs__limit_stencil(lp->surf->lim, lp->face[n], lp->ab[2 * n], lp->ab[2 * n + 1], idx.data(),
+                                      w.data(), nullptr, nullptr);
+        auto *cost = new DataCost(lp, n, count, idx.data());
+        blocks.clear();
+        blocks.push_back(&lp->ab[2 * n]);
+        blocks.push_back(Tblk(f));
+        if (K > 1) blocks.push_back(Bblk(s));
+        for (int c = 0; c < count; c++) blocks.push_back(Vblk(idx[(size_t)c]));
+        for (int32_t m : cost->joints()) blocks.push_back(Lblk(m));
+        for (int c = 0; c < count; c++) blocks.push_back(Wblk(idx[(size_t)c]));
+        problem.AddResidualBlock(cost, loss.get(), blocks);
+        problem.SetManifold(&lp->ab[2 * n], &tri);
+        if (!(fr & HS__FREE_CORR)) problem.SetParameterBlockConstant(&lp->ab[2 * n]);
+    }
+
+    /* ---- regularizers, only on what is free ---- */
+    if (fr & HS__FREE_BASIS) {
+        const int R = 3 * K + 3;
+        for (int i = 0; i < nv; i++) {
+            int deg = lp->nbr_off[i + 1] - lp->nbr_off[i];
+            std::vector<int> sizes(1 + (size_t)deg, 3 * K);
+            std::vector<std::vector<double>> A(1 + (size_t)deg, std::vector<double>((size_t)R * 3 * K, 0.0));
+            std::vector<double> c((size_t)R, 0.0);
+            std::vector<double *> bl{Vblk(i)};
+            for (int t = 0; t < deg; t++) bl.push_back(Vblk(lp->nbr[lp->nbr_off[i] + t]));
+            for (int k = 0; k < K; k++) {
+                double wk = k == 0 ? lp->w_lap : lp->w_smooth;
+                for (int e = 0; e < 3; e++) {
+                    int row = 3 * k + e;
+                    A[0][(size_t)row * 3 * K + 3 * k + e] = wk;
+                    for (int t = 0; t < deg; t++) A[1 + (size_t)t][(size_t)row * 3 * K + 3 * k + e] = -wk / deg;
+                    if (k == 0) c[(size_t)row] = -wk * lp->lapT[3 * i + e];
+                }
+            }
+            for (int e = 0; e < 3; e++) { /* the mean stays near the template (fixes the gauge) */
+                A[0][(size_t)(3 * K + e) * 3 * K + e] = lp->w_abs;
+                c[(size_t)(3 * K + e)] = -lp->w_abs * lp->T[3 * i + e];
+            }
+            problem.AddResidualBlock(new LinearCost(R, sizes, A, c), nullptr, bl);
+        }
+    }
+    if (fr & (HS__FREE_BASIS | HS__FREE_JOINTS)) {
+        for (int m = 0; m < HS_NUM_JOINTS; m++) {
+            int n0 = lp->jr_off[m], n1 = lp->jr_off[m + 1];
+            std::vector<int> sizes(1 + (size_t)(n1 - n0), 3 * K);
+            std::vector<std::vector<double>> A(sizes.size(), std::vector<double>((size_t)9 * K * K, 0.0));
+            std::vector<double> c((size_t)3 * K, 0.0);
+            std::vector<double *> bl{Lblk(m)};
+            for (int t = n0; t < n1; t++) bl.push_back(Vblk(lp->jr_idx[t]));
+            for (int k = 0; k < K; k++)
+                for (int e = 0; e < 3; e++) {
+                    int row = 3 * k + e;
+                    A[0][(size_t)row * 3 * K + 3 * k + e] = lp->w_bone;
+                    for (int t = n0; t < n1; t++)
+                        A[1 + (size_t)(t - n0)][(size_t)row * 3 * K + 3 * k + e] = -lp->w_bone * lp->jr_w[t];
+                    if (k == 0) c[(size_t)row] = -lp->w_bone * lp->jr_o[3 * m + e];
+                }
+            problem.AddResidualBlock(new LinearCost(3 * K, sizes, A, c), nullptr, bl);
+        }
+    }
+    if ((fr & HS__FREE_BETA) && K > 1) {
+        for (int s = 0; s < lp->S; s++) {
+            std::vector<std::vector<double>> A(1, std::vector<double>((size_t)(K - 1) * (K - 1), 0.0));
+            for (int k = 0; k < K - 1; k++) A[0][(size_t)k * (K - 1) + k] = lp->w_beta;
+            problem.AddResidualBlock(new LinearCost(K - 1, {K - 1}, A, std::vector<double>((size_t)K - 1, 0.0)),
+                                     nullptr, Bblk(s));
+        }
+        if (lp->S > 1 && lp->w_center > 0) {
+            std::vector<int> sizes((size_t)lp->S, K - 1);
+            std::vector<std::vector<double>> A((size_t)lp->S, std::vector<double>((size_t)(K - 1) * (K - 1), 0.0));
+            std::vector<double *> bl;
+            for (int s = 0; s < lp->S; s++) {
+                bl.push_back(Bblk(s));
+                for (int k = 0; k < K - 1; k++) A[(size_t)s][(size_t)k * (K - 1) + k] = lp->w_center;
+            }
+            problem.AddResidualBlock(new LinearCost(K - 1, sizes, A, std::vector<double>((size_t)K - 1, 0.0)),
+                                     nullptr, bl);
+        }
+    }
+    if (fr & HS__FREE_THETA)
+        for (int f = 0; f < lp->F; f++) problem.AddResidualBlock(new PoseCost(lp), nullptr, Tblk(f));
+    if (fr & HS__FREE_WEIGHTS) {
+        for (int i = 0; i < nv; i++) {
+            std::vector<std::vector<double>> A(1, std::vector<double>(20, 0.0));
+            std::vector<double> c(5, 0.0);
+            for (int s = 0; s < 4; s++) {
+                A[0][(size_t)s] = lp->w_wsum;
+                A[0][(size_t)(1 + s) * 4 + s] = lp->w_wtmpl;
+                c[1 + (size_t)s] = -lp->w_wtmpl * lp->W_tmpl[4 * i + s];
+            }
+            c[0] = -lp->w_wsum;
+            problem.AddResidualBlock(new LinearCost(5, {4}, A, c), nullptr, Wblk(i));
+        }
+        const int32_t *sj = lp->model->skin_j;
+        for (size_t e = 0; e < lp->n_edges; e++) {
+            int a = lp->edges[2 * e], b = lp->edges[2 * e + 1];
+            /* rows: each joint that a or b is skinned to (with weight possible) */
+            std::vector<int> js;
+            for (int s = 0; s < 4; s++) { js.push_back(sj[4 * a + s]); js.push_back(sj[4 * b + s]); }
+            std::sort(js.begin(), js.end());
+            js.erase(std::unique(js.begin(), js.end()), js.end());
+            int R = (int)js.size();
+            std::vector<std::vector<double>> A(2, std::vector<double>((size_t)R * 4, 0.0));
+            for (int r = 0; r < R; r++)
+                for (int s = 0; s < 4; s++) {
+                    if (sj[4 * a + s] == js[(size_t)r]) A[0][(size_t)r * 4 + s] = lp->w_wsmooth;
+                    if (sj[4 * b + s] == js[(size_t)r]) A[1][(size_t)r * 4 + s] = -lp->w_wsmooth;
+                }
+            problem.AddResidualBlock(new LinearCost(R, {4, 4}, A, std::vector<double>((size_t)R, 0.0)), nullptr,
+                                     std::vector<double *>{Wblk(a), Wblk(b)});
+        }
+    }
+
+    /* ---- what is constant ---- */
+    for (int f = 0; f < lp->F; f++)
+        if (!(fr & HS__FREE_THETA)) problem.SetParameterBlockConstant(Tblk(f));
+    if (K > 1)
+        for (int s = 0; s < lp->S; s++)
+            if (problem.HasParameterBlock(Bblk(s)) && !(fr & HS__FREE_BETA)) problem.SetParameterBlockConstant(Bblk(s));
+    for (int i = 0; i < nv; i++) {
+        if (problem.HasParameterBlock(Vblk(i)) && !(fr & HS__FREE_BASIS)) problem.SetParameterBlockConstant(Vblk(i));
+        if (problem.HasParameterBlock(Wblk(i))) {
+            if (!(fr & HS__FREE_WEIGHTS)) problem.SetParameterBlockConstant(Wblk(i));
+            else
+                for (int s = 0; s < 4; s++) {
+                    problem.SetParameterLowerBound(Wblk(i), s, 0.0);
+                    problem.SetParameterUpperBound(Wblk(i), s, 1.0);
+                }
+        }
+    }
+    for (int m = 0; m < HS_NUM_JOINTS; m++)
+        if (problem.HasParameterBlock(Lblk(m)) && !(fr & HS__FREE_JOINTS)) problem.SetParameterBlockConstant(Lblk(m));
+
+    /* ---- solve ---- */
+    ceres::Solver::Options so;
+    so.minimizer_type = ceres::TRUST_REGION;
+    so.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
+    so.max_num_iterations = cfg->max_iterations;
+    so.num_threads = std::max(1, cfg->threads);
+    so.minimizer_progress_to_stdout = false;
+    so.logging_type = ceres::SILENT;
+    so.function_tolerance = cfg->function_tolerance > 0 ? cfg->function_tolerance : 1e-7;
+    so.parameter_tolerance = 1e-10;
+    so.gradient_tolerance = 1e-12;
+    bool big = (fr & (HS__FREE_BASIS | HS__FREE_JOINTS | HS__FREE_WEIGHTS)) || lp->F > 4;
+    if (fr & HS__FREE_CORR) {
+        auto *ord = new ceres::ParameterBlockOrdering;
+        for (size_t n = 0; n < lp->N; n++) ord->AddElementToGroup(&lp->ab[2 * n], 0);
+        for (int f = 0; f < lp->F; f++) ord->AddElementToGroup(Tblk(f), 1);
+        if (K > 1)
+            for (int s = 0; s < lp->S; s++)
+                if (problem.HasParameterBlock(Bblk(s))) ord->AddElementToGroup(Bblk(s), 1);
+        for (int i = 0; i < nv; i++) {
+            if (problem.HasParameterBlock(Vblk(i))) ord->AddElementToGroup(Vblk(i), 1);
+            if (problem.HasParameterBlock(Wblk(i))) ord->AddElementToGroup(Wblk(i), 1);
+        }
+        for (int m = 0; m < HS_NUM_JOINTS; m++)
+            if (problem.HasParameterBlock(Lblk(m))) ord->AddElementToGroup(Lblk(m), 1);
+        so.linear_solver_ordering.reset(ord);
+        so.linear_solver_type = big ? ceres::ITERATIVE_SCHUR : ceres::DENSE_SCHUR;
+        so.preconditioner_type = ceres::SCHUR_JACOBI;
+    } else {
+        so.linear_solver_type = big ? ceres::SPARSE_NORMAL_CHOLESKY : ceres::DENSE_QR;
+    }
+    Progress prog(cfg);
+    so.callbacks.push_back(&prog);
+    so.update_state_every_iteration = false;
+    std::string why;
+    if (!so.IsValid(&why)) return hs__error(HS_ERR_INTERNAL, "solver options: %s", why.c_str());
+    ceres::Solver::Summary sum;
+    ceres::Solve(so, &problem, &sum);
+    if (rep) {
+        rep->initial_cost = sum.initial_cost;
+        rep->final_cost = sum.final_cost;
+        rep->iterations = (int)sum.iterations.size();
+        rep->seconds = sum.total_time_in_seconds;
+        std::snprintf(rep->message, sizeof rep->message, "%s", sum.message.c_str());
+    }
+    if (prog.cancelled) return hs__error(HS_ERR_CANCELLED, "solve cancelled by the progress callback");
+    if (sum.termination_type == ceres::FAILURE)
+        return hs__error(HS_ERR_NUMERIC, "solver failed: %s", sum.message.c_str());
+    /* the user blocks hold the final point (Ceres copies it back); the
+     * caches must match it for whoever reads them next */
+    hs__lp_prepare_frames(lp, 0, lp->F, false);
+    return HS_OK;
+}
+
+} // namespace
+
+extern "C" hs_status hs__solve(hs__lp *lp, const hs__solve_config *cfg, hs__solve_report *rep) {
+    if (!lp || !cfg || !lp->cache) return hs__error(HS_ERR_INTERNAL, "hs__solve: incomplete problem");
+    if (lp->ndof > HS__MAX_DOFS || lp->K < 1 || lp->N == 0)
+        return hs__error(HS_ERR_INVALID_ARGUMENT, "hs__solve: nothing to solve (N = %zu, K = %d)", lp->N, lp->K);
+    try {
+        return solve(lp, cfg, rep);
+    } catch (const std::bad_alloc &) {
+        return hs__error(HS_ERR_NO_MEMORY, "the solver ran out of memory (%zu points, K = %d)", lp->N, lp->K);
+    } catch (const std::exception &e) {
+        return hs__error(HS_ERR_INTERNAL, "solver: %s", e.what());
+    } catch (...) {
+        return hs__error(HS_ERR_INTERNAL, "solver: unknown exception");
+    }
+}
