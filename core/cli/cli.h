@@ -13,8 +13,10 @@ typedef struct cli_command {
 int cli_fail(const char *what, hs_status st);
 
 int cli_info(int argc, char **argv);
+int cli_export(int argc, char **argv);
 int cli_version(int argc, char **argv);
 int cli_template(int argc, char **argv);
 int cli_synth(int argc, char **argv);
+int cli_learn(int argc, char **argv);
 
 #endif

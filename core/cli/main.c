@@ -8,7 +8,9 @@
 #include <string.h>
 
 static const cli_command commands[] = {
+    {"export", "write a personalized rigged hand (or the model's modes) as glTF 2.0 (.glb/.gltf)", cli_export},
     {"info", "describe a model file (.hsm): sizes, beta sigma, mean shape, metadata", cli_info},
+    {"learn", "learn a hand shape model from a dataset of depth scans", cli_learn},
     {"synth", "generate a synthetic dataset of depth scans with ground truth", cli_synth},
     {"template", "build the standard template hand and write it out", cli_template},
     {"version", "print the library version", cli_version},

@@ -284,6 +284,93 @@ HS_API hs_status hs_model_create_from_basis(const hs_model *tmpl, int K, const d
                                             hs_model **out);
 
 /* ------------------------------------------------------------------------ */
+/* Export: personalized rigged hand and model inspection (glTF 2.0)          */
+/* ------------------------------------------------------------------------ */
+
+/* What the exported files hold (design §5; docs/export.md):
+ *  - glTF 2.0, metres. Frame: (x, y, z)_glTF = (x, z, -y)_model (a rotation
+ *    of -90 degrees about X). The right hand lies as a WebXR user holds it
+ *    out in front: palm down, fingers towards -Z, back of the hand +Y (up),
+ *    thumb on -X, wrist joint at the origin.
+ *  - One mesh "hand": the neutral surface V(beta) refined by `level` uniform
+ *    Loop subdivisions and pushed to the limit, so every exported vertex lies
+ *    on the model's limit surface (the surface of hs_surface); area-weighted
+ *    smooth normals; JOINTS_0 (unsigned byte) / WEIGHTS_0 (float): the
+ *    model's skinning weights carried through the same subdivision rules,
+ *    then the 4 largest, renormalized (unused slots joint 0, weight 0); a
+ *    skin-toned PBR material (base colour 0.80 0.60 0.50, metallic 0,
+ *    roughness 0.6).
+ *  - 25 joint nodes named as WebXR ("wrist" ... "pinky-finger-tip", the
+ *    order of hs_joint_name, also the skin's joint order) in the skeleton's
+ *    hierarchy (wrist the root); each oriented as WebXR orients joints:
+ *    local -Z along its bone towards the fingertip (tips continue their
+ *    last bone; the wrist points along the middle metacarpal), +Y towards the
+ *    back of the hand: the model's rest frames, turned by the smallest
+ *    rotation that aligns them with the bones of L(beta). Translations are
+ *    relative to the parent. A skin with inverse bind matrices, skeleton =
+ *    wrist. The mesh node is a scene root without transform.
+ *  - animation = 1: "open-fist-spread", 3 s (open 0 s, fist 1 s, spread
+ *    2 s, open 3 s; 10 keys per second, LINEAR rotation channels on the
+ *    joints that have pose DOFs), the model's own forward kinematics.
+ *  - Morph targets: for each shape mode k = 2..K (1-based; k = 1 is the
+ *    mean), "mode_k_+3sigma" and "mode_k_-3sigma": POSITION deltas of
+ *    +-3 sigma_k V_k refined like the mesh (weights 0; names in
+ *    mesh.extras.targetNames). A mode without a known sigma (sigma_k = 0,
+ *    hs_model_get_beta_sigma) gets +-1 V_k, named "mode_k_+1" / "mode_k_-1".
+ *  - .glb: one binary file. .gltf: one JSON file, the buffer embedded as a
+ *    base64 data URI (no side files).
+ * Files are written atomically (a temporary file path + ".tmp-<pid>-<n>"
+ * in the same folder, flushed and renamed over `path`; on failure it is
+ * removed and an existing file at `path` is left untouched). They validate
+ * with 0 errors and 0 warnings in the Khronos glTF validator and import in
+ * Blender's glTF importer as an armature with 25 bones driving the mesh. */
+
+/* Subdivision levels (hs_export_options.level). */
+#define HS_EXPORT_LEVEL_DEFAULT 0  /* = 2 */
+#define HS_EXPORT_LEVEL_CONTROL -1 /* level 0: the control mesh, pushed to its limit positions */
+#define HS_EXPORT_MAX_LEVEL 4
+
+typedef enum hs_export_format {
+    HS_EXPORT_FORMAT_AUTO = 0, /* from the extension of path: ".glb" or ".gltf" (case-insensitive) */
+    HS_EXPORT_FORMAT_GLB = 1,  /* binary glTF, whatever the extension */
+    HS_EXPORT_FORMAT_GLTF = 2  /* JSON glTF with the buffer embedded, whatever the extension */
+} hs_export_format;
+
+/* Options of hs_export_hand / hs_export_model. Zero-initialize, then set
+ * size: every 0 field means its default; a NULL options pointer means all
+ * defaults. */
+typedef struct hs_export_options {
+    uint32_t size;     /* sizeof(hs_export_options); smaller is HS_ERR_INVALID_ARGUMENT */
+    int level;         /* Loop subdivision levels 1..HS_EXPORT_MAX_LEVEL; 0: the default, 2;
+                          HS_EXPORT_LEVEL_CONTROL (-1): none (the control mesh at its limit) */
+    int animation;     /* 1: add the preview animation open -> fist -> spread (3 s); 0 or 1 */
+    int morph_targets; /* 1: the shape modes as morph targets (hs_export_hand; hs_export_model
+                          always has them); 0 or 1 */
+    int format;        /* hs_export_format (0: from the extension) */
+} hs_export_options;
+
+/* Export the personalized hand of shape beta (num_components values,
+ * beta[0] normally 1) as a rigged, skinned glTF file at `path`: the neutral
+ * mesh V(beta) and skeleton L(beta), as described above. opt may be NULL.
+ * Errors: HS_ERR_INVALID_ARGUMENT (NULL model / beta / path, a model that is
+ * not live, beta_count != K, non-finite beta, opt->size too small, an
+ * extension other than .glb / .gltf with format 0), HS_ERR_OUT_OF_RANGE
+ * (level outside [-1, 4], animation / morph_targets not 0 or 1, an unknown
+ * format), HS_ERR_IO (the folder does not exist or is not writable, `path`
+ * is a folder: names the path and the system's reason), HS_ERR_NO_MEMORY.
+ * About 15 ms at level 2 for a 1000-vertex model. Safe to call concurrently
+ * on the same const model (different paths). */
+HS_API hs_status hs_export_hand(const hs_model *model, const double *beta, size_t beta_count,
+                                const hs_export_options *opt, const char *path);
+
+/* Export the model for inspection: the mean hand (beta = 1, 0, ..., 0),
+ * rigged as hs_export_hand, with every shape mode as a pair of morph targets
+ * "mode_k_+3sigma" / "mode_k_-3sigma" (weights 0; a K = 1 model has none).
+ * opt->morph_targets is ignored; level, animation and format apply.
+ * Errors as hs_export_hand. */
+HS_API hs_status hs_export_model(const hs_model *model, const hs_export_options *opt, const char *path);
+
+/* ------------------------------------------------------------------------ */
 /* Limit surface                                                             */
 /* ------------------------------------------------------------------------ */
 
@@ -631,6 +718,7 @@ typedef struct hs_learn_options {
     int rounds;          /* rounds of the joint stage, correspondences re-anchored between (0: 3) */
     double robust_scale; /* metres: scale of the Cauchy kernel on point distances (0: 0.005) */
     int fixed_weights;   /* 1: keep the template's skinning weights (0: learn them) */
+    double smoothness;   /* multiplies the weights of the shape regularizers (0: 1) */
     int threads;         /* worker threads (0: 2) */
 } hs_learn_options;
 

@@ -30,6 +30,7 @@ static void options_defaults(const hs_learn_options *in, hs_learn_options *o) {
     if (o->rounds == 0) o->rounds = 3;
     if (o->robust_scale == 0) o->robust_scale = 0.005;
     if (o->threads == 0) o->threads = 2;
+    if (o->smoothness == 0) o->smoothness = 1;
 }
 
 static hs_status check_options(const hs_learn_options *o, const char *fn) {
@@ -45,6 +46,8 @@ static hs_status check_options(const hs_learn_options *o, const char *fn) {
                          o->rounds);
     if (!(o->robust_scale >= 0 && o->robust_scale < 1))
         return hs__error(HS_ERR_OUT_OF_RANGE, "%s: robust_scale = %g m is outside [0, 1)", fn, o->robust_scale);
+    if (!(o->smoothness > 0 && o->smoothness < 1e6))
+        return hs__error(HS_ERR_OUT_OF_RANGE, "%s: smoothness = %g is outside (0, 1e6)", fn, o->smoothness);
     if (o->threads < 1 || o->threads > 64)
         return hs__error(HS_ERR_OUT_OF_RANGE, "%s: threads = %d is outside [1, 64]", fn, o->threads);
     return HS_OK;
@@ -228,6 +231,7 @@ hs_status hs__learn_frames(const hs_model *tmpl, const hs__frames *d, const hs_l
         if (st == HS_OK) st = hs__lp_setup(&ls, tmpl, surf, &t, &v.d, 1, tmpl->basis_v, tmpl->basis_l, tmpl->skin_w, NULL);
         if (st == HS_OK) {
             ls.robust_scale = o.robust_scale;
+            ls.w_lap *= o.smoothness;
             memcpy(ls.face, lp0.face + v.n0, sizeof(int32_t) * v.d.N);
             memcpy(ls.ab, lp0.ab + 2 * v.n0, sizeof(double) * 2 * v.d.N);
             char name[64];
@@ -274,6 +278,8 @@ hs_status hs__learn_frames(const hs_model *tmpl, const hs__frames *d, const hs_l
         st = hs__lp_setup(&lp, tmpl, surf, &t, &dj, K, Vb, Lb, tmpl->skin_w, beta);
         if (st != HS_OK) goto done;
         lp.robust_scale = o.robust_scale;
+        lp.w_smooth *= o.smoothness;
+        lp.w_lap *= o.smoothness;
         memcpy(lp.face, face, sizeof(int32_t) * d->N);
         memcpy(lp.ab, ab, sizeof(double) * 2 * d->N);
         unsigned fr = HS__FREE_THETA | HS__FREE_BETA | HS__FREE_BASIS | HS__FREE_JOINTS | HS__FREE_CORR;

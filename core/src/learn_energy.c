@@ -149,6 +149,17 @@ void hs__lp_prepare_frames(hs__lp *lp, int f0, int f1, bool jacobians) {
     }
 }
 
+int hs__lp_unique_stencil(int raw, const int32_t *sidx, int32_t *map, int32_t *idx) {
+    int count = 0;
+    for (int q = 0; q < raw; q++) {
+        int u = 0;
+        while (u < count && idx[u] != sidx[q]) u++;
+        if (u == count) idx[count++] = sidx[q];
+        map[q] = u;
+    }
+    return count;
+}
+
 int hs__lp_point_joints(const hs__lp *lp, int count, const int32_t *idx, int32_t *joints) {
     bool used[HS_NUM_JOINTS] = {false};
     for (int c = 0; c < count; c++)
@@ -159,18 +170,25 @@ int hs__lp_point_joints(const hs__lp *lp, int count, const int32_t *idx, int32_t
     return n;
 }
 
-void hs__lp_data_residual(const hs__lp *lp, size_t n, const double *ab, int count, const int32_t *idx,
-                          int nj, const int32_t *joints, double *r, double *J_ab, double *J_theta,
-                          double *J_beta, double **J_V, double **J_L, double **J_W) {
+void hs__lp_data_residual(const hs__lp *lp, size_t n, const double *ab, const int32_t *map, int count,
+                          const int32_t *idx, int nj, const int32_t *joints, double *r, double *J_ab,
+                          double *J_theta, double *J_beta, double **J_V, double **J_L, double **J_W) {
     const int K = lp->K, nd = lp->ndof, f = lp->frame[n];
     const hs__frame_cache *c = &lp->cache[f];
     const double *b = lp->beta + (size_t)lp->frame_subject[f] * K;
     const double pw = lp->w_data * (lp->point_weight ? lp->point_weight[n] : 1.0);
     int32_t sidx[HS__LIMIT_MAX_CV];
-    double w[HS__LIMIT_MAX_CV], wa[HS__LIMIT_MAX_CV], wb[HS__LIMIT_MAX_CV];
-    /* a face's stencil always has the same control points in the same order,
-     * so the weights line up with idx (the residual's parameter blocks) */
-    hs__limit_stencil(lp->surf->lim, lp->face[n], ab[0], ab[1], sidx, w, wa, wb);
+    double rw[HS__LIMIT_MAX_CV], rwa[HS__LIMIT_MAX_CV], rwb[HS__LIMIT_MAX_CV];
+    double w[HS__LIMIT_MAX_CV] = {0}, wa[HS__LIMIT_MAX_CV] = {0}, wb[HS__LIMIT_MAX_CV] = {0};
+    /* A face's stencil always has the same control points in the same order;
+     * a point may appear more than once (Bfr near boundaries), so entries are
+     * summed into the residual's unique vertices through map. */
+    int raw = hs__limit_stencil(lp->surf->lim, lp->face[n], ab[0], ab[1], sidx, rw, rwa, rwb);
+    for (int q = 0; q < raw; q++) {
+        w[map[q]] += rw[q];
+        wa[map[q]] += rwa[q];
+        wb[map[q]] += rwb[q];
+    }
     double S[3] = {0, 0, 0}, Sa[3] = {0, 0, 0}, Sb[3] = {0, 0, 0};
     for (int q = 0; q < count; q++) {
         const double *P = &c->P[3 * idx[q]];

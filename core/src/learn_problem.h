@@ -105,16 +105,20 @@ hs_status hs__lp_vertex_joints(hs__lp *lp);
 void hs__lp_prepare_frames(hs__lp *lp, int f0, int f1, bool jacobians);
 
 /* The data residual of point n at coordinate (a, b) of its face:
- * r = w (x - S) (3 values). Jacobian outputs (each NULL to skip) are
+ * r = w (x - S) (3 values). The face's raw stencil (hs__limit_stencil) maps
+ * through map[raw entry] to the unique vertices idx[0..count)
+ * (hs__lp_unique_stencil). Jacobian outputs (each NULL to skip) are
  * row-major with 3 rows:
  *   J_ab: 3 x 2; J_theta: 3 x ndof; J_beta: 3 x (K-1);
- *   J_V[c]: 3 x 3K for stencil vertex c; J_L[q]: 3 x 3K for the q-th joint of
- *   `joints`; J_W[c]: 3 x 4 for stencil vertex c.
- * idx / count: the face's stencil (fixed per face); joints / nj: the union
- * of the stencil vertices' joint lists (hs__lp_point_joints). */
-void hs__lp_data_residual(const hs__lp *lp, size_t n, const double *ab, int count, const int32_t *idx,
-                          int nj, const int32_t *joints, double *r, double *J_ab, double *J_theta,
-                          double *J_beta, double **J_V, double **J_L, double **J_W);
+ *   J_V[c]: 3 x 3K for vertex idx[c]; J_L[q]: 3 x 3K for the q-th joint of
+ *   `joints`; J_W[c]: 3 x 4 for vertex idx[c].
+ * joints / nj: the union of the vertices' joint lists (hs__lp_point_joints). */
+void hs__lp_data_residual(const hs__lp *lp, size_t n, const double *ab, const int32_t *map, int count,
+                          const int32_t *idx, int nj, const int32_t *joints, double *r, double *J_ab,
+                          double *J_theta, double *J_beta, double **J_V, double **J_L, double **J_W);
+/* Unique vertices of a raw stencil (raw entries sidx): fills map (raw) and
+ * idx, returns the unique count. */
+int hs__lp_unique_stencil(int raw, const int32_t *sidx, int32_t *map, int32_t *idx);
 /* The union of the joint lists of a stencil's vertices, sorted (returns nj). */
 int hs__lp_point_joints(const hs__lp *lp, int count, const int32_t *idx, int32_t *joints);
 

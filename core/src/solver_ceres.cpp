@@ -22,6 +22,10 @@
 #include <thread>
 #include <vector>
 
+#ifndef HS__CG_ITERATIONS
+#define HS__CG_ITERATIONS 30
+#endif
+
 namespace {
 
 /* (a, b) of a correspondence, kept inside its triangle: the walk across
@@ -62,8 +66,13 @@ class TriangleManifold : public ceres::Manifold {
  * stencil's vertices (4 each). */
 class DataCost : public ceres::CostFunction {
   public:
-    DataCost(const hs__lp *lp, size_t n, int count, const int32_t *idx)
-        : lp_(lp), n_(n), count_(count), idx_(idx, idx + count) {
+    DataCost(const hs__lp *lp, size_t n, int raw, const int32_t *sidx) : lp_(lp), n_(n) {
+        map_.resize((size_t)raw);
+        idx_.resize((size_t)raw);
+        count_ = hs__lp_unique_stencil(raw, sidx, map_.data(), idx_.data());
+        idx_.resize((size_t)count_);
+        const int count = count_;
+        const int32_t *idx = idx_.data();
         joints_.resize(HS_NUM_JOINTS);
         nj_ = hs__lp_point_joints(lp, count, idx, joints_.data());
         joints_.resize((size_t)nj_);
@@ -77,6 +86,7 @@ class DataCost : public ceres::CostFunction {
         for (int c = 0; c < count; c++) sizes->push_back(4);
     }
     const std::vector<int32_t> &joints() const { return joints_; }
+    const std::vector<int32_t> &vertices() const { return idx_; }
 
     bool Evaluate(double const *const *params, double *r, double **J) const override {
         const int K = lp_->K;
@@ -90,7 +100,7 @@ class DataCost : public ceres::CostFunction {
             JW[c] = J ? J[off + count_ + nj_ + c] : nullptr;
             anyW |= JW[c] != nullptr;
         }
-        hs__lp_data_residual(lp_, n_, params[0], count_, idx_.data(), nj_, joints_.data(), r, Jab, Jth, Jb,
+        hs__lp_data_residual(lp_, n_, params[0], map_.data(), count_, idx_.data(), nj_, joints_.data(), r, Jab, Jth, Jb,
                              anyV ? JV : nullptr, anyL ? JL : nullptr, anyW ? JW : nullptr);
         return std::isfinite(r[0]) && std::isfinite(r[1]) && std::isfinite(r[2]);
     }
@@ -99,7 +109,7 @@ class DataCost : public ceres::CostFunction {
     const hs__lp *lp_;
     size_t n_;
     int count_, nj_;
-    std::vector<int32_t> idx_, joints_;
+    std::vector<int32_t> map_, idx_, joints_;
 };
 
 /* A residual that is linear in its blocks: r = A x + c, with constant A given
@@ -135,23 +145,26 @@ class LinearCost : public ceres::CostFunction {
 
 /* Joint limits (a soft penalty outside [lower, upper]) and the pose prior on
  * the joint DOFs of one frame: 2 residuals per joint DOF. */
-class PoseCost : public ceres::SizedCostFunction<2 * (HS__MAX_DOFS), HS__MAX_DOFS> {
+class PoseCost : public ceres::CostFunction {
   public:
-    explicit PoseCost(const hs__lp *lp) : lp_(lp) {}
+    explicit PoseCost(const hs__lp *lp) : lp_(lp) {
+        set_num_residuals(2 * lp->ndof);
+        mutable_parameter_block_sizes()->push_back(lp->ndof);
+    }
     bool Evaluate(double const *const *params, double *r, double **J) const override {
         const double *th = params[0];
         const int nd = lp_->ndof;
-        if (J && J[0]) std::memset(J[0], 0, sizeof(double) * 2 * HS__MAX_DOFS * HS__MAX_DOFS);
-        for (int d = 0; d < HS__MAX_DOFS; d++) {
+        if (J && J[0]) std::memset(J[0], 0, sizeof(double) * 2 * (size_t)nd * (size_t)nd);
+        for (int d = 0; d < nd; d++) {
             r[2 * d] = r[2 * d + 1] = 0;
-            if (d < 6 || d >= nd) continue;
+            if (d < 6) continue; /* the global DOFs are free */
             const hs__dof &q = lp_->model->dofs[d];
             double v = th[d], viol = v > q.upper ? v - q.upper : (v < q.lower ? v - q.lower : 0.0);
             r[2 * d] = lp_->w_limit * viol;
             r[2 * d + 1] = lp_->w_pose * (v - lp_->pose_mu[d]) / lp_->pose_sigma[d];
             if (J && J[0]) {
-                J[0][(2 * d) * HS__MAX_DOFS + d] = viol != 0.0 ? lp_->w_limit : 0.0;
-                J[0][(2 * d + 1) * HS__MAX_DOFS + d] = lp_->w_pose / lp_->pose_sigma[d];
+                J[0][(size_t)(2 * d) * nd + d] = viol != 0.0 ? lp_->w_limit : 0.0;
+                J[0][(size_t)(2 * d + 1) * nd + d] = lp_->w_pose / lp_->pose_sigma[d];
             }
         }
         return true;
@@ -232,16 +245,16 @@ hs_status solve(hs__lp *lp, const hs__solve_config *cfg, hs__solve_report *rep) 
     std::vector<double *> blocks;
     for (size_t n = 0; n < lp->N; n++) {
         int f = lp->frame[n], s = lp->frame_subject[f];
-        int count = hs__limit_stencil(lp->surf->lim, lp->face[n], lp->ab[2 * n], lp->ab[2 * n + 1], idx.data(),
-                                      w.data(), nullptr, nullptr);
-        auto *cost = new DataCost(lp, n, count, idx.data());
+        int raw = hs__limit_stencil(lp->surf->lim, lp->face[n], lp->ab[2 * n], lp->ab[2 * n + 1], idx.data(),
+                                    w.data(), nullptr, nullptr);
+        auto *cost = new DataCost(lp, n, raw, idx.data());
         blocks.clear();
         blocks.push_back(&lp->ab[2 * n]);
         blocks.push_back(Tblk(f));
         if (K > 1) blocks.push_back(Bblk(s));
-        for (int c = 0; c < count; c++) blocks.push_back(Vblk(idx[(size_t)c]));
+        for (int32_t v : cost->vertices()) blocks.push_back(Vblk(v));
         for (int32_t m : cost->joints()) blocks.push_back(Lblk(m));
-        for (int c = 0; c < count; c++) blocks.push_back(Wblk(idx[(size_t)c]));
+        for (int32_t v : cost->vertices()) blocks.push_back(Wblk(v));
         problem.AddResidualBlock(cost, loss.get(), blocks);
         problem.SetManifold(&lp->ab[2 * n], &tri);
         if (!(fr & HS__FREE_CORR)) problem.SetParameterBlockConstant(&lp->ab[2 * n]);
@@ -393,6 +406,10 @@ hs_status solve(hs__lp *lp, const hs__solve_config *cfg, hs__solve_report *rep) 
         so.linear_solver_ordering.reset(ord);
         so.linear_solver_type = big ? ceres::ITERATIVE_SCHUR : ceres::DENSE_SCHUR;
         so.preconditioner_type = ceres::SCHUR_JACOBI;
+        /* An inexact step (bounded conjugate gradients on the implicit
+         * reduced system) is enough for Levenberg-Marquardt to progress, and
+         * bounds the cost of an iteration. */
+        so.max_linear_solver_iterations = HS__CG_ITERATIONS;
     } else {
         so.linear_solver_type = big ? ceres::SPARSE_NORMAL_CHOLESKY : ceres::DENSE_QR;
     }

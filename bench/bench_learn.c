@@ -1,0 +1,187 @@
+/*
+ * bench_learn.c — learning on a synthetic population, then personalizing
+ * held-out subjects: time, peak memory, and errors (point-to-surface of the
+ * test scans, and true surface to fit), for the joint fit and the baselines.
+ *
+ *   build/bench_learn [--data DIR] [--subjects 20] [--frames 5] [--points 1000]
+ *                     [--components 6] [--method joint|pca|template|all]
+ *                     [--test-subjects 5] [--test-frames 2] [--rounds R] [--iterations I]
+ *                     [--clean] [--full] [--no-forearm] [--fixed-weights] [--smoothness X]
+ * Data is synthesized into DIR/train_* and DIR/test_* if not there yet.
+ */
+#include "bench_util.h"
+#include "evaluate.h"
+#include "learn.h"
+
+#include <sys/resource.h>
+#include <sys/stat.h>
+
+static long peak_rss_mb(void) {
+    struct rusage ru;
+    getrusage(RUSAGE_SELF, &ru);
+    return ru.ru_maxrss / 1024;
+}
+
+static int exists(const char *p) {
+    struct stat st;
+    return stat(p, &st) == 0;
+}
+
+static void synth(const char *dir, int subjects, int frames, int first, int clean, int full, int no_forearm) {
+    if (exists(dir)) return;
+    hs_synth_options o;
+    memset(&o, 0, sizeof o);
+    o.size = sizeof o;
+    o.seed = 1;
+    o.subjects = subjects;
+    o.frames_per_subject = frames;
+    o.first_subject = first;
+    o.clean = clean;
+    o.full_visibility = full;
+    o.no_forearm = no_forearm;
+    double t0 = bench_now();
+    if (hs_synth_dataset(dir, &o, NULL, NULL) != HS_OK) {
+        fprintf(stderr, "synth %s: %s\n", dir, hs_last_error());
+        exit(1);
+    }
+    printf("synthesized %s: %d subjects x %d frames in %.1f s\n", dir, subjects, frames, bench_now() - t0);
+}
+
+static int progress(void *user, const hs_progress *p) {
+    (void)user;
+    static const char *last = NULL;
+    if (p->stage != last || p->step == 0)
+        fprintf(stderr, "  [%.1fs] %s\n", p->elapsed, p->stage);
+    last = p->stage;
+    return 0;
+}
+
+/* Fit the model to each test subject's first frames; error stats in mm. */
+static void evaluate(const hs_model *model, const hs_model *tmpl, const hs_dataset *test, int subjects, int frames,
+                     int points, const char *label) {
+    double *pe = NULL, *te = NULL;
+    size_t npe = 0, nte = 0;
+    double t_fit = 0;
+    hs_surface *surf = NULL;
+    hs_surface_create(model, &surf);
+    for (int s = 0; s < subjects && s < hs_dataset_num_subjects(test); s++) {
+        hs__frames d;
+        hs__frames_alloc(&d, frames, model->ndof);
+        d.S = 1;
+        for (int f = 0; f < frames && f < hs_dataset_num_frames(test, s); f++)
+            if (hs__frames_add_file(&d, tmpl, hs_dataset_frame_path(test, s, f), 0, points) != HS_OK) {
+                fprintf(stderr, "load: %s\n", hs_last_error());
+                exit(1);
+            }
+        hs__run run = {NULL, NULL, bench_now(), 0, 1, 1};
+        hs__fit_result res = {0};
+        double t0 = bench_now();
+        if (hs__fit_frames(model, &d, &run, 10, &res) != HS_OK) { fprintf(stderr, "fit: %s\n", hs_last_error()); exit(1); }
+        t_fit += bench_now() - t0;
+        /* data points to the fitted surface */
+        pe = realloc(pe, sizeof(double) * (npe + d.N));
+        for (int f = 0; f < d.F; f++) {
+            size_t n0 = d.frame_first[f], n1 = d.frame_first[f + 1];
+            hs__surface_distances(surf, res.P + (size_t)f * 3 * model->nv, 3 * (size_t)model->nv, d.x + 3 * n0,
+                                  n1 - n0, pe + npe);
+            npe += n1 - n0;
+            hs__cloud gt;
+            if (hs__true_surface_points(hs_dataset_frame_path(test, s, f), &gt) == HS_OK) {
+                te = realloc(te, sizeof(double) * (nte + gt.n));
+                hs__surface_distances(surf, res.P + (size_t)f * 3 * model->nv, 3 * (size_t)model->nv, gt.xyz, gt.n,
+                                      te + nte);
+                nte += gt.n;
+                hs__cloud_free(&gt);
+            }
+        }
+        hs__fit_result_free(&res);
+        hs__frames_free(&d);
+    }
+    double m1, md1, p1, m2, md2, p2;
+    hs__stats(pe, npe, &m1, &md1, &p1);
+    hs__stats(te, nte, &m2, &md2, &p2);
+    printf("  %-9s scans->fit  mean %6.3f  median %6.3f  p95 %6.3f mm | true surface->fit  mean %6.3f  median %6.3f"
+           "  p95 %6.3f mm | fit %.0f ms/subject\n",
+           label, 1e3 * m1, 1e3 * md1, 1e3 * p1, 1e3 * m2, 1e3 * md2, 1e3 * p2, 1e3 * t_fit / subjects);
+    free(pe); free(te);
+    hs_surface_destroy(surf);
+}
+
+int main(int argc, char **argv) {
+    const char *data = "/tmp/hs_bench_data", *method = "all";
+    int S = 20, F = 5, N = 1000, K = 6, TS = 5, TF = 2, rounds = 0, iters = 0, clean = 0, full = 0, nofa = 0, fixedw = 0;
+    double smooth = 0;
+    for (int i = 1; i < argc; i++) {
+        if (!strcmp(argv[i], "--data") && i + 1 < argc) data = argv[++i];
+        else if (!strcmp(argv[i], "--subjects") && i + 1 < argc) S = atoi(argv[++i]);
+        else if (!strcmp(argv[i], "--frames") && i + 1 < argc) F = atoi(argv[++i]);
+        else if (!strcmp(argv[i], "--points") && i + 1 < argc) N = atoi(argv[++i]);
+        else if (!strcmp(argv[i], "--components") && i + 1 < argc) K = atoi(argv[++i]);
+        else if (!strcmp(argv[i], "--method") && i + 1 < argc) method = argv[++i];
+        else if (!strcmp(argv[i], "--test-subjects") && i + 1 < argc) TS = atoi(argv[++i]);
+        else if (!strcmp(argv[i], "--test-frames") && i + 1 < argc) TF = atoi(argv[++i]);
+        else if (!strcmp(argv[i], "--rounds") && i + 1 < argc) rounds = atoi(argv[++i]);
+        else if (!strcmp(argv[i], "--iterations") && i + 1 < argc) iters = atoi(argv[++i]);
+        else if (!strcmp(argv[i], "--clean")) clean = 1;
+        else if (!strcmp(argv[i], "--full")) full = 1;
+        else if (!strcmp(argv[i], "--no-forearm")) nofa = 1;
+        else if (!strcmp(argv[i], "--fixed-weights")) fixedw = 1;
+        else if (!strcmp(argv[i], "--smoothness") && i + 1 < argc) smooth = atof(argv[++i]);
+        else { fprintf(stderr, "unknown argument %s\n", argv[i]); return 2; }
+    }
+    bench_print_machine("bench_learn");
+    mkdir(data, 0755);
+    char train[1024], test[1024];
+    const char *tag = nofa ? "_noarm" : "";
+    snprintf(train, sizeof train, "%s/train_s%d_f%d%s%s%s", data, S, F, clean ? "_clean" : "", full ? "_full" : "", tag);
+    snprintf(test, sizeof test, "%s/test_s%d%s%s%s", data, TS, clean ? "_clean" : "", full ? "_full" : "", tag);
+    synth(train, S, F, 0, clean, full, nofa);
+    synth(test, TS, TF, 1000, clean, full, nofa);
+    hs_dataset *dtr = NULL, *dte = NULL;
+    if (hs_dataset_open(train, &dtr) != HS_OK || hs_dataset_open(test, &dte) != HS_OK) {
+        fprintf(stderr, "dataset: %s\n", hs_last_error());
+        return 1;
+    }
+    hs_model *tmpl = NULL;
+    hs_model_create_template(&tmpl);
+    double t0 = bench_now();
+    hs__frames d;
+    if (hs__frames_load_dataset(dtr, tmpl, N, NULL, NULL, t0, &d) != HS_OK) {
+        fprintf(stderr, "load: %s\n", hs_last_error());
+        return 1;
+    }
+    printf("training data: %d subjects, %d frames, %zu points, loaded in %.2f s\n", d.S, d.F, d.N, bench_now() - t0);
+    const char *methods[3] = {"template", "pca", "joint"};
+    for (int mth = 0; mth < 3; mth++) {
+        if (strcmp(method, "all") && strcmp(method, methods[mth])) continue;
+        hs_learn_options o;
+        memset(&o, 0, sizeof o);
+        o.size = sizeof o;
+        o.components = K;
+        o.method = mth == 0 ? HS_LEARN_TEMPLATE : mth == 1 ? HS_LEARN_PCA : HS_LEARN_JOINT;
+        o.rounds = rounds;
+        o.iterations = iters;
+        o.fixed_weights = fixedw;
+        o.smoothness = smooth;
+        hs__run run = {progress, NULL, bench_now(), 0, 1, 2};
+        hs_model *model = NULL;
+        hs__learn_report rep;
+        t0 = bench_now();
+        if (hs__learn_frames(tmpl, &d, &o, &run, &model, &rep) != HS_OK) {
+            fprintf(stderr, "learn %s: %s\n", methods[mth], hs_last_error());
+            return 1;
+        }
+        printf("%s: K = %d learned in %.1f s, peak memory %ld MiB", methods[mth], model->K, bench_now() - t0,
+               peak_rss_mb());
+        if (mth == 2) printf(", training points to model: mean %.3f mm (template %.3f mm)", 1e3 * rep.train_error,
+                             1e3 * rep.template_error);
+        printf("\n");
+        evaluate(model, tmpl, dte, TS, TF, N, methods[mth]);
+        hs_model_destroy(model);
+    }
+    hs__frames_free(&d);
+    hs_model_destroy(tmpl);
+    hs_dataset_destroy(dtr);
+    hs_dataset_destroy(dte);
+    return 0;
+}

@@ -1,0 +1,54 @@
+/*
+ * evaluate.c — ground-truth measurements for experiments and tests.
+ */
+#include "evaluate.h"
+
+#include <jansson.h>
+#include <stdlib.h>
+#include <string.h>
+
+hs_status hs__true_surface_points(const char *json_path, hs__cloud *out) {
+    memset(out, 0, sizeof *out);
+    unsigned char *txt = NULL;
+    size_t len = 0;
+    HS_TRY(hs__read_file(json_path, 1u << 24, &txt, &len));
+    json_error_t err;
+    json_t *root = json_loadb((const char *)txt, len, 0, &err);
+    free(txt);
+    if (!root) return hs__error(HS_ERR_FORMAT, "%s: line %d: %s", json_path, err.line, err.text);
+    json_t *gt = json_object_get(root, "ground_truth");
+    const char *name = json_string_value(json_object_get(gt, "surface"));
+    int mirrored = json_is_true(json_object_get(gt, "mirrored"));
+    hs_status st = HS_OK;
+    if (!gt || !name) st = hs__error(HS_ERR_FORMAT, "%s: no 'ground_truth.surface'", json_path);
+    char path[4096];
+    if (st == HS_OK) {
+        const char *slash = strrchr(json_path, '/');
+        int dir = slash ? (int)(slash - json_path) : 0;
+        if (snprintf(path, sizeof path, "%.*s%s%s", dir, json_path, slash ? "/" : "", name) >= (int)sizeof path)
+            st = hs__error(HS_ERR_OUT_OF_RANGE, "%s: ground truth path too long", json_path);
+    }
+    json_decref(root);
+    if (st != HS_OK) return st;
+    unsigned char *ply = NULL;
+    size_t plen = 0;
+    HS_TRY(hs__read_file(path, 1u << 30, &ply, &plen));
+    st = hs__scan_parse_ply_memory(ply, plen, path, out);
+    free(ply);
+    if (st == HS_OK && mirrored)
+        for (size_t i = 0; i < out->n; i++) out->xyz[3 * i] = -out->xyz[3 * i];
+    return st;
+}
+
+hs_status hs__surface_distances(const hs_surface *surf, const double *P, size_t ncp, const double *pts, size_t n,
+                                double *dist) {
+    hs_closest *cl = NULL;
+    HS_TRY(hs_closest_create(surf, P, ncp, 4, &cl));
+    int32_t *face = hs__alloc(n, sizeof(int32_t), "faces");
+    double *ab = hs__alloc(2 * n, sizeof(double), "coordinates");
+    hs_status st = face && ab ? hs_closest_query(cl, n, pts, 1, face, ab, NULL, dist) : HS_ERR_NO_MEMORY;
+    free(face);
+    free(ab);
+    hs_closest_destroy(cl);
+    return st;
+}
