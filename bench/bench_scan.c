@@ -1,10 +1,19 @@
 /*
- * bench_scan.c — load + preprocess of a 640x480 depth frame (a hand-sized
- * blob of spheres at 0.5 m in front of a wall, with axial noise and holes):
- * (a) PNG decode alone, (b) preprocessing alone, (c) the whole
- * hs_scan_load from files (JSON + PNG). Target: (c) <= 5 ms per frame.
+ * bench_scan.c — load + preprocess of 640x480 depth frames. Two frames:
  *
- *   build/bench_scan [--quick]
+ *  "blob": a hand-sized blob of spheres at 0.5 m in front of a wall, with
+ *          axial noise and 2% holes (written here, libpng defaults);
+ *  "synth": frames of the project's synthetic generator (hs_synth_dataset:
+ *          1 subject x 3 frames, default noise, written to a temp folder),
+ *          the realistic case.
+ *
+ * For each: (a) PNG decode alone, (b) preprocessing alone, (c) the whole
+ * hs_scan_load from files (JSON + PNG). Target: (c) <= 5 ms per frame. Then
+ * the decode time of the synthetic depth image re-encoded with other zlib
+ * levels / PNG filters (what a writer could choose). Each output is
+ * summarized by a checksum of its points and normals (determinism check).
+ *
+ *   build/bench_scan [--quick] [--reps N] [--only blob|synth]
  */
 #include "bench_util.h"
 #include "preprocess.h"
@@ -12,29 +21,108 @@
 
 #include <math.h>
 #include <png.h>
+#include <sys/stat.h>
 
 #define W 640
 #define H 480
 
-static void write_png16(const char *path, const uint16_t *img) {
+static int g_reps = 31;
+
+/* PNG writer for the blob frame and for the re-encoding study. level < 0:
+ * libpng default; filters 0: libpng default. */
+static size_t write_png16(const char *path, const uint16_t *img, int w, int h, int level, int filters) {
     FILE *f = fopen(path, "wb");
     png_structp png = png_create_write_struct(PNG_LIBPNG_VER_STRING, NULL, NULL, NULL);
     png_infop info = png_create_info_struct(png);
     if (!f || !png || !info || setjmp(png_jmpbuf(png))) { fprintf(stderr, "png\n"); exit(1); }
     png_init_io(png, f);
-    png_set_IHDR(png, info, W, H, 16, PNG_COLOR_TYPE_GRAY, PNG_INTERLACE_NONE, PNG_COMPRESSION_TYPE_DEFAULT,
-                 PNG_FILTER_TYPE_DEFAULT);
+    if (level >= 0) png_set_compression_level(png, level);
+    if (filters) png_set_filter(png, PNG_FILTER_TYPE_BASE, filters);
+    png_set_IHDR(png, info, (png_uint_32)w, (png_uint_32)h, 16, PNG_COLOR_TYPE_GRAY, PNG_INTERLACE_NONE,
+                 PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
     png_write_info(png, info);
     png_set_swap(png);
-    for (int y = 0; y < H; y++) png_write_row(png, (png_const_bytep)(img + (size_t)y * W));
+    for (int y = 0; y < h; y++) png_write_row(png, (png_const_bytep)(img + (size_t)y * w));
     png_write_end(png, NULL);
     png_destroy_write_struct(&png, &info);
+    long sz = ftell(f);
     fclose(f);
+    return (size_t)sz;
 }
 
-int main(int argc, char **argv) {
-    int quick = argc > 1 && !strcmp(argv[1], "--quick");
-    int reps = quick ? 5 : 31;
+static uint64_t fnv(uint64_t hsh, const void *p, size_t n) {
+    const unsigned char *b = p;
+    for (size_t i = 0; i < n; i++) { hsh ^= b[i]; hsh *= 1099511628211ull; }
+    return hsh;
+}
+
+static double median_decode(const unsigned char *bytes, size_t size, int w, int h) {
+    double *t = malloc(sizeof(double) * g_reps);
+    for (int r = 0; r < g_reps; r++) {
+        uint16_t *out = NULL;
+        int ow, oh;
+        double t0 = bench_now();
+        if (hs__png_decode_depth(bytes, size, "f.png", w, h, &out, &ow, &oh) != HS_OK) {
+            fprintf(stderr, "%s\n", hs_last_error());
+            exit(1);
+        }
+        t[r] = bench_now() - t0;
+        free(out);
+    }
+    double m = bench_median(t, g_reps);
+    free(t);
+    return m;
+}
+
+/* (a), (b), (c) for one frame: json_path + its PNG; fr describes the decoded
+ * frame (for (b)). */
+static void bench_frame(const char *label, const char *json_path, const char *png_path, hs__depth_frame *fr) {
+    unsigned char *png_bytes = NULL;
+    size_t png_size = 0;
+    if (hs__read_file(png_path, 1 << 28, &png_bytes, &png_size) != HS_OK) exit(1);
+    char what[128];
+    printf("  [%s] %dx%d frame, PNG %zu bytes, max_points 1000\n", label, fr->w, fr->h, png_size);
+    double *t = malloc(sizeof(double) * g_reps);
+    snprintf(what, sizeof what, "[%s] PNG decode (16-bit)", label);
+    bench_report(what, median_decode(png_bytes, png_size, fr->w, fr->h), 1, "frames", 0, "-");
+    hs__pp_params pp;
+    hs__pp_params_from_options(NULL, &pp);
+    size_t npts = 0;
+    uint64_t hp = 1469598103934665603ull;
+    for (int r = 0; r < g_reps; r++) {
+        hs__cloud c;
+        size_t raw;
+        double t0 = bench_now();
+        if (hs__preprocess_depth(fr, &pp, "f.png", &c, &raw) != HS_OK) { fprintf(stderr, "%s\n", hs_last_error()); exit(1); }
+        t[r] = bench_now() - t0;
+        npts = c.n;
+        uint64_t hh = fnv(fnv(1469598103934665603ull, c.xyz, c.n * 3 * sizeof(double)), c.nrm,
+                          c.n * 3 * sizeof(double));
+        if (r == 0) hp = hh;
+        else if (hh != hp) { fprintf(stderr, "[%s] preprocess is not deterministic\n", label); exit(1); }
+        hs__cloud_free(&c);
+    }
+    snprintf(what, sizeof what, "[%s] preprocess (segment, clean, subsample, normals)", label);
+    bench_report(what, bench_median(t, g_reps), 1, "frames", 0, "-");
+    hs_scan_info info;
+    memset(&info, 0, sizeof info);
+    for (int r = 0; r < g_reps; r++) {
+        hs_scan *sc = NULL;
+        double t0 = bench_now();
+        if (hs_scan_load(json_path, NULL, &sc) != HS_OK) { fprintf(stderr, "%s\n", hs_last_error()); exit(1); }
+        t[r] = bench_now() - t0;
+        hs_scan_get_info(sc, &info);
+        hs_scan_destroy(sc);
+    }
+    snprintf(what, sizeof what, "[%s] hs_scan_load (JSON + PNG + preprocess)", label);
+    bench_report(what, bench_median(t, g_reps), 1, "frames", 5e-3, "<= 5 ms");
+    printf("  [%s] points out: %zu of %zu valid pixels, checksum %016llx\n", label, npts, info.num_raw_points,
+           (unsigned long long)hp);
+    free(t);
+    free(png_bytes);
+}
+
+static void bench_blob(void) {
     const double fx = 475.07, fy = 475.07, cx = 315.94, cy = 245.29; /* SR300-like */
     uint16_t *img = malloc(sizeof(uint16_t) * W * H);
     unsigned long long s = 777;
@@ -67,11 +155,11 @@ int main(int argc, char **argv) {
             img[v * W + u] = bench_rand(&s) < 0.02 ? 0 : (uint16_t)lround(z * 1000);
         }
     char dir[] = "/tmp/hs_bench_scan_XXXXXX";
-    if (!mkdtemp(dir)) return 1;
+    if (!mkdtemp(dir)) exit(1);
     char png_path[256], json_path[256];
     snprintf(png_path, sizeof png_path, "%s/f.png", dir);
     snprintf(json_path, sizeof json_path, "%s/f.json", dir);
-    write_png16(png_path, img);
+    write_png16(png_path, img, W, H, -1, 0);
     FILE *jf = fopen(json_path, "w");
     fprintf(jf, "{\"format\": \"handshape.scan/1\", \"intrinsics\": {\"width\": %d, \"height\": %d, \"fx\": %g, "
                 "\"fy\": %g, \"cx\": %g, \"cy\": %g}, \"depth_scale\": 0.001, \"hand\": \"right\", "
@@ -81,61 +169,111 @@ int main(int argc, char **argv) {
                 "\"pinky-finger-tip\": [0.06, -0.06, 0.5]}}}",
             W, H, fx, fy, cx, cy);
     fclose(jf);
-    unsigned char *png_bytes = NULL;
-    size_t png_size = 0;
-    if (hs__read_file(png_path, 1 << 28, &png_bytes, &png_size) != HS_OK) return 1;
-
-    bench_print_machine("bench_scan");
-    printf("  640x480 frame, PNG %zu bytes, max_points 1000\n", png_size);
-    double *t = malloc(sizeof(double) * reps);
-    /* (a) decode */
-    for (int r = 0; r < reps; r++) {
-        uint16_t *out = NULL;
-        int w, h;
-        double t0 = bench_now();
-        if (hs__png_decode_depth(png_bytes, png_size, "f.png", W, H, &out, &w, &h) != HS_OK) return 1;
-        t[r] = bench_now() - t0;
-        free(out);
-    }
-    bench_report("PNG decode (16-bit 640x480)", bench_median(t, reps), 1, "frames", 0, "-");
-    /* (b) preprocess */
     double kp[75] = {0};
     int32_t present[25] = {0};
     double kpv[6][3] = {{0, 0.08, 0.5}, {-0.07, -0.02, 0.5}, {-0.03, -0.09, 0.5}, {0, -0.1, 0.5}, {0.03, -0.09, 0.5},
                         {0.06, -0.06, 0.5}};
     int kj[6] = {0, 4, 9, 14, 19, 24};
     for (int i = 0; i < 6; i++) { memcpy(&kp[3 * kj[i]], kpv[i], sizeof kpv[i]); present[kj[i]] = 1; }
-    hs__pp_params pp;
-    hs__pp_params_from_options(NULL, &pp);
     hs__depth_frame fr = {W, H, img, NULL, fx, fy, cx, cy, 0.001, kp, present};
-    size_t npts = 0;
-    for (int r = 0; r < reps; r++) {
-        hs__cloud c;
-        size_t raw;
-        double t0 = bench_now();
-        if (hs__preprocess_depth(&fr, &pp, "f.png", &c, &raw) != HS_OK) { fprintf(stderr, "%s\n", hs_last_error()); return 1; }
-        t[r] = bench_now() - t0;
-        npts = c.n;
-        hs__cloud_free(&c);
-    }
-    bench_report("preprocess (segment, clean, subsample, normals)", bench_median(t, reps), 1, "frames", 0, "-");
-    /* (c) whole load */
-    hs_scan_info info;
-    memset(&info, 0, sizeof info);
-    for (int r = 0; r < reps; r++) {
-        hs_scan *sc = NULL;
-        double t0 = bench_now();
-        if (hs_scan_load(json_path, NULL, &sc) != HS_OK) { fprintf(stderr, "%s\n", hs_last_error()); return 1; }
-        t[r] = bench_now() - t0;
-        hs_scan_get_info(sc, &info);
-        hs_scan_destroy(sc);
-    }
-    bench_report("hs_scan_load (files: JSON + PNG + preprocess)", bench_median(t, reps), 1, "frames", 5e-3,
-                 "<= 5 ms");
-    printf("  points out: %zu of %zu valid pixels\n", npts, info.num_raw_points);
+    bench_frame("blob", json_path, png_path, &fr);
     remove(png_path);
     remove(json_path);
     rmdir(dir);
-    free(t); free(img); free(png_bytes);
+    free(img);
+}
+
+/* Re-encode img and time its decode. */
+static void reencode(const char *dir, const uint16_t *img, int w, int h, const char *what, int level,
+                     int filters) {
+    char path[512];
+    snprintf(path, sizeof path, "%s/re.png", dir);
+    size_t sz = write_png16(path, img, w, h, level, filters);
+    unsigned char *bytes = NULL;
+    size_t n = 0;
+    if (hs__read_file(path, 1 << 28, &bytes, &n) != HS_OK) exit(1);
+    char label[160];
+    snprintf(label, sizeof label, "[synth] decode, %s (%zu B)", what, sz);
+    bench_report(label, median_decode(bytes, n, w, h), 1, "frames", 0, "-");
+    free(bytes);
+    remove(path);
+}
+
+static void rm_tree(const char *dir) {
+    char cmd[600];
+    snprintf(cmd, sizeof cmd, "rm -rf '%s'", dir);
+    if (system(cmd) != 0) fprintf(stderr, "could not remove %s\n", dir);
+}
+
+static void bench_synth(void) {
+    char dir[] = "/tmp/hs_bench_synth_XXXXXX";
+    if (!mkdtemp(dir)) exit(1);
+    char folder[300];
+    snprintf(folder, sizeof folder, "%s/ds", dir);
+    hs_synth_options so;
+    memset(&so, 0, sizeof so);
+    so.size = sizeof so;
+    so.subjects = 1;
+    so.frames_per_subject = 3;
+    double t0 = bench_now();
+    if (hs_synth_dataset(folder, &so, NULL, NULL) != HS_OK) { fprintf(stderr, "%s\n", hs_last_error()); exit(1); }
+    printf("  [synth] generated 1 subject x 3 frames in %.0f ms (%s)\n", 1e3 * (bench_now() - t0), folder);
+    uint16_t *first = NULL;
+    int fw = 0, fh = 0;
+    for (int fi = 0; fi < 3; fi++) {
+        char json_path[400], png_path[400];
+        snprintf(json_path, sizeof json_path, "%s/subject_000/frame_%02d.json", folder, fi);
+        snprintf(png_path, sizeof png_path, "%s/subject_000/frame_%02d.png", folder, fi);
+        unsigned char *js = NULL, *pb = NULL;
+        size_t jn = 0, pn = 0;
+        if (hs__read_file(json_path, 1 << 26, &js, &jn) != HS_OK || hs__read_file(png_path, 1 << 28, &pb, &pn) != HS_OK) {
+            fprintf(stderr, "%s\n", hs_last_error());
+            exit(1);
+        }
+        hs__scan_meta meta;
+        memset(&meta, 0, sizeof meta);
+        if (hs__scan_parse_json_memory((const char *)js, jn, "frame.json", &meta) != HS_OK) {
+            fprintf(stderr, "%s\n", hs_last_error());
+            exit(1);
+        }
+        uint16_t *img = NULL;
+        int w, h;
+        if (hs__png_decode_depth(pb, pn, "frame.png", meta.width, meta.height, &img, &w, &h) != HS_OK) exit(1);
+        hs__depth_frame fr = {w, h, img, NULL, meta.fx, meta.fy, meta.cx, meta.cy, meta.depth_scale,
+                              meta.has_keypoints ? meta.keypoints : NULL, meta.kp_present};
+        if (meta.is_left) fprintf(stderr, "  (frame %d is a left hand: (b) sees it unmirrored)\n", fi);
+        char label[32];
+        snprintf(label, sizeof label, "synth %d", fi);
+        bench_frame(label, json_path, png_path, &fr);
+        hs__scan_meta_free(&meta);
+        free(js);
+        free(pb);
+        if (fi == 0) { first = img; fw = w; fh = h; }
+        else free(img);
+    }
+    /* what the writer's choices cost at decode time (frame 0) */
+    reencode(dir, first, fw, fh, "zlib 3, default filters (as written)", 3, 0);
+    reencode(dir, first, fw, fh, "zlib 1, default filters", 1, 0);
+    reencode(dir, first, fw, fh, "zlib 1, filter Up only", 1, PNG_FILTER_UP);
+    reencode(dir, first, fw, fh, "zlib 1, filter Sub only", 1, PNG_FILTER_SUB);
+    reencode(dir, first, fw, fh, "zlib 1, no filter", 1, PNG_FILTER_NONE);
+    reencode(dir, first, fw, fh, "zlib 3, filter Up only", 3, PNG_FILTER_UP);
+    reencode(dir, first, fw, fh, "zlib 6, default filters", 6, 0);
+    reencode(dir, first, fw, fh, "zlib 0 (stored), no filter", 0, PNG_FILTER_NONE);
+    free(first);
+    rm_tree(dir);
+}
+
+int main(int argc, char **argv) {
+    const char *only = NULL;
+    for (int i = 1; i < argc; i++) {
+        if (!strcmp(argv[i], "--quick")) g_reps = 5;
+        else if (!strcmp(argv[i], "--reps") && i + 1 < argc) g_reps = atoi(argv[++i]);
+        else if (!strcmp(argv[i], "--only") && i + 1 < argc) only = argv[++i];
+    }
+    if (g_reps < 1) g_reps = 1;
+    bench_print_machine("bench_scan");
+    if (!only || !strcmp(only, "blob")) bench_blob();
+    if (!only || !strcmp(only, "synth")) bench_synth();
     return 0;
 }

@@ -37,6 +37,17 @@
  *     to the camera. PLY normals, when given, are normalized and kept as
  *     given (a zero one is estimated).
  * keep_all runs steps 1 and 6 only.
+ *
+ * Implementation (results are bit-identical to the straightforward loops,
+ * which tests/unit/test_scan.c keeps as a reference): only the two counts of
+ * step 1 look at the whole frame; with keypoints, segmentation visits only
+ * the image of the box around the keypoint sphere and depth band, and
+ * steps 3, 4 and 6 only the segmented pixels' bounding box (plus a 2-pixel
+ * border). The continuity tests are integer intervals of raw depth values,
+ * derived per depth value from the same floating-point test (exact, since
+ * fl(d * depth_scale) is monotone in d). Farthest-point sampling visits only
+ * the grid cells near the newly taken point whose distances can change, with
+ * a tournament tree for the argmax (same tie rule).
  */
 #include "preprocess.h"
 
@@ -223,11 +234,18 @@ static size_t voxel_pass(const double *P, size_t n, const double *mn, double h, 
     vhash_clear(H);
     double inv = 1.0 / h;
     size_t occ = 0;
+    /* consecutive points (pixels of a row) mostly share a cell: the last
+     * cell's slot is reused without a hash lookup */
+    uint64_t last_key = UINT64_MAX; /* no key has all 64 bits set */
+    size_t s = 0;
     for (size_t i = 0; i < n; i++) {
         uint32_t c[3];
         uint64_t key = voxel_key(&P[3 * i], mn, inv, c);
-        int fresh;
-        size_t s = vhash_slot(H, key, &fresh);
+        int fresh = 0;
+        if (key != last_key) {
+            s = vhash_slot(H, key, &fresh);
+            last_key = key;
+        }
         if (fresh) H->val[s] = (uint32_t)occ++;
         if (rep) {
             double d = 0;
@@ -240,6 +258,140 @@ static size_t voxel_pass(const double *P, size_t n, const double *mn, double h, 
         }
     }
     return occ;
+}
+
+/* Farthest-point sampling of the occ points P[rep[i]] down to m < occ: seeded
+ * at the point nearest their centroid, then repeatedly the point farthest
+ * from those taken (ties to the lower index); sel receives rep[] of the m
+ * taken, in order of selection.
+ *
+ * Exactly the plain O(m occ) algorithm, faster: after taking q, only points
+ * nearer to q than their current distance change, and every distance is at
+ * most q's (q is the farthest), so only the grid cells within that radius
+ * (slightly enlarged, so that rounding never hides a point that the full
+ * loop would update) are visited; a tournament tree over the distances
+ * gives the argmax with the same tie rule. */
+static hs_status fps(const double *P, const size_t *rep, size_t occ, double h, size_t m, size_t *sel) {
+    size_t L = 1;
+    while (L < occ) L <<= 1;
+    double *Q = hs__alloc(occ, 3 * sizeof(double), "subsample");
+    double *dist = hs__alloc(L, sizeof(double), "subsample");
+    uint32_t *tree = hs__alloc(2 * L, sizeof(uint32_t), "subsample");
+    uint32_t *cidx = hs__alloc(occ, sizeof(uint32_t), "subsample");
+    uint32_t *cstart = NULL, *pcell = hs__alloc(occ, sizeof(uint32_t), "subsample");
+    hs_status st = HS_OK;
+    if (!Q || !dist || !tree || !cidx || !pcell) { st = HS_ERR_NO_MEMORY; goto out; }
+    for (size_t i = 0; i < occ; i++) memcpy(&Q[3 * i], &P[3 * rep[i]], 3 * sizeof(double));
+
+    /* seed: nearest the centroid */
+    double c[3] = {0, 0, 0};
+    for (size_t i = 0; i < occ; i++) hs__v3_add(c, &Q[3 * i], c);
+    for (int k = 0; k < 3; k++) c[k] /= (double)occ;
+    size_t cur = 0;
+    double bd = DBL_MAX;
+    for (size_t i = 0; i < occ; i++) {
+        double e[3];
+        hs__v3_sub(&Q[3 * i], c, e);
+        double d = hs__v3_dot(e, e);
+        if (d < bd) { bd = d; cur = i; }
+    }
+
+    /* uniform grid over the points (cells >= 2 h, at most ~4 occ cells) */
+    double mn[3], mx[3];
+    bbox(Q, occ, mn, mx);
+    double cs = 2 * h;
+    int dim[3];
+    for (;;) {
+        double cells = 1;
+        for (int k = 0; k < 3; k++) {
+            double nk = floor((mx[k] - mn[k]) / cs) + 1;
+            dim[k] = nk < 1e6 ? (int)nk : 1000000;
+            cells *= nk;
+        }
+        if (cells <= 4.0 * (double)occ + 64) break;
+        cs *= 1.5;
+    }
+    const double inv = 1.0 / cs;
+    size_t ncell = (size_t)dim[0] * dim[1] * dim[2];
+    cstart = hs__calloc(ncell + 1, sizeof(uint32_t), "subsample");
+    if (!cstart) { st = HS_ERR_NO_MEMORY; goto out; }
+    for (size_t i = 0; i < occ; i++) {
+        size_t cell = 0;
+        for (int k = 2; k >= 0; k--) {
+            double t = (Q[3 * i + k] - mn[k]) * inv;
+            int ck = t <= 0 ? 0 : t >= dim[k] - 1 ? dim[k] - 1 : (int)t;
+            cell = cell * (size_t)dim[k] + (size_t)ck;
+        }
+        pcell[i] = (uint32_t)cell;
+        cstart[cell + 1]++;
+    }
+    for (size_t k = 0; k < ncell; k++) cstart[k + 1] += cstart[k];
+    for (size_t i = 0; i < occ; i++) cidx[cstart[pcell[i]]++] = (uint32_t)i; /* cstart[k] -> end of k */
+    for (size_t k = ncell; k > 0; k--) cstart[k] = cstart[k - 1];
+    cstart[0] = 0;
+
+    /* distances: DBL_MAX = not yet reached, -1 = taken, -2 = padding */
+    for (size_t i = 0; i < L; i++) dist[i] = i < occ ? DBL_MAX : -2;
+#define BETTER(a, b) (dist[a] > dist[b] || (dist[a] == dist[b] && (a) < (b)))
+    for (size_t k = 0; k < m; k++) {
+        sel[k] = rep[cur];
+        const double far = dist[cur];
+        dist[cur] = -1; /* taken */
+        const double *q = &Q[3 * cur];
+        if (far == DBL_MAX) { /* the first point: every distance changes */
+            for (size_t i = 0; i < occ; i++) {
+                if (dist[i] < 0) continue;
+                const double *p = &Q[3 * i];
+                double e0 = p[0] - q[0], e1 = p[1] - q[1], e2 = p[2] - q[2];
+                double d = e0 * e0 + e1 * e1 + e2 * e2;
+                if (d < dist[i]) dist[i] = d;
+            }
+            for (size_t i = 0; i < L; i++) tree[L + i] = (uint32_t)i;
+            for (size_t i = L - 1; i >= 1; i--) {
+                uint32_t a = tree[2 * i], b = tree[2 * i + 1];
+                tree[i] = BETTER(a, b) ? a : b;
+            }
+        } else {
+            double R = sqrt(far) * (1 + 1e-9);
+            int lo[3], hi[3];
+            for (int j = 0; j < 3; j++) {
+                double tol = 1e-9 * (fabs(q[j]) + fabs(mn[j]) + R + cs);
+                double a = (q[j] - R - tol - mn[j]) * inv, b = (q[j] + R + tol - mn[j]) * inv;
+                lo[j] = a <= 0 ? 0 : a >= dim[j] - 1 ? dim[j] - 1 : (int)a;
+                hi[j] = b <= 0 ? 0 : b >= dim[j] - 1 ? dim[j] - 1 : (int)b;
+            }
+            /* the taken point's leaf */
+            for (size_t t = (L + cur) >> 1; t >= 1; t >>= 1) {
+                uint32_t a = tree[2 * t], b = tree[2 * t + 1];
+                tree[t] = BETTER(a, b) ? a : b;
+            }
+            for (int z = lo[2]; z <= hi[2]; z++)
+                for (int y = lo[1]; y <= hi[1]; y++) {
+                    size_t row = ((size_t)z * dim[1] + y) * dim[0];
+                    for (uint32_t s = cstart[row + lo[0]], e = cstart[row + hi[0] + 1]; s < e; s++) {
+                        uint32_t i = cidx[s];
+                        if (dist[i] < 0) continue;
+                        const double *p = &Q[3 * i];
+                        double e0 = p[0] - q[0], e1 = p[1] - q[1], e2 = p[2] - q[2];
+                        double d = e0 * e0 + e1 * e1 + e2 * e2;
+                        if (d < dist[i]) {
+                            dist[i] = d;
+                            for (size_t t = (L + i) >> 1; t >= 1; t >>= 1) {
+                                uint32_t a = tree[2 * t], b = tree[2 * t + 1];
+                                uint32_t w = BETTER(a, b) ? a : b;
+                                if (tree[t] == w && w != i) break; /* unchanged above */
+                                tree[t] = w;
+                            }
+                        }
+                    }
+                }
+        }
+        cur = tree[1];
+    }
+#undef BETTER
+out:
+    free(Q); free(dist); free(tree); free(cidx); free(cstart); free(pcell);
+    return st;
 }
 
 static int cmp_size(const void *a, const void *b) {
@@ -266,7 +418,6 @@ hs_status hs__pp_subsample(const double *P, size_t n, size_t m, size_t *sel, siz
     hs_status st = vhash_init(&H, n);
     size_t *rep = hs__alloc(n, sizeof(size_t), "subsample");
     double *repd = hs__alloc(n, sizeof(double), "subsample");
-    double *dist = NULL;
     if (st != HS_OK || !rep || !repd) { st = HS_ERR_NO_MEMORY; goto out; }
 
     /* Search the cell size. occ(h) is roughly area / h^2 and decreasing. */
@@ -297,37 +448,8 @@ hs_status hs__pp_subsample(const double *P, size_t n, size_t m, size_t *sel, siz
         memcpy(sel, rep, k * sizeof(size_t));
         *count = k;
     } else {
-        /* farthest-point sampling of the occ representatives down to m */
-        dist = hs__alloc(occ, sizeof(double), "subsample");
-        if (!dist) { st = HS_ERR_NO_MEMORY; goto out; }
-        double c[3] = {0, 0, 0};
-        for (size_t i = 0; i < occ; i++) hs__v3_add(c, &P[3 * rep[i]], c);
-        for (int k = 0; k < 3; k++) c[k] /= (double)occ;
-        size_t cur = 0;
-        double bd = DBL_MAX;
-        for (size_t i = 0; i < occ; i++) {
-            double e[3];
-            hs__v3_sub(&P[3 * rep[i]], c, e);
-            double d = hs__v3_dot(e, e);
-            if (d < bd) { bd = d; cur = i; }
-        }
-        for (size_t i = 0; i < occ; i++) dist[i] = DBL_MAX;
-        for (size_t k = 0; k < m; k++) {
-            sel[k] = rep[cur];
-            dist[cur] = -1; /* taken */
-            const double *q = &P[3 * rep[cur]];
-            size_t nxt = 0;
-            double far = -1;
-            for (size_t i = 0; i < occ; i++) {
-                if (dist[i] < 0) continue;
-                const double *p = &P[3 * rep[i]];
-                double e0 = p[0] - q[0], e1 = p[1] - q[1], e2 = p[2] - q[2];
-                double d = e0 * e0 + e1 * e1 + e2 * e2;
-                if (d < dist[i]) dist[i] = d;
-                if (dist[i] > far) { far = dist[i]; nxt = i; }
-            }
-            cur = nxt;
-        }
+        st = fps(P, rep, occ, hsel, m, sel);
+        if (st != HS_OK) goto out;
         *count = m;
     }
     qsort(sel, *count, sizeof(size_t), cmp_size);
@@ -335,7 +457,6 @@ out:
     vhash_free(&H);
     free(rep);
     free(repd);
-    free(dist);
     return st;
 }
 
@@ -345,60 +466,111 @@ static hs_status empty(const char *name, const char *why) {
     return hs__error(HS_ERR_NUMERIC, "%s: empty frame: %s", name, why);
 }
 
-/* The largest 4-connected component of seg (values 1) inside the box
- * [u0, u1] x [v0, v1] (seg is 0 outside it), in place: other pixels are set
- * to 0. Ties: the component met first in row-major order. */
-static hs_status largest_component(uint8_t *seg, int w, int u0, int u1, int v0, int v1) {
-    const int bw = u1 - u0 + 1, bh = v1 - v0 + 1;
-    size_t B = (size_t)bw * bh;
-    int32_t *label = hs__calloc(B, sizeof(int32_t), "components");
-    int32_t *queue = hs__alloc(B, sizeof(int32_t), "components");
+/* The largest 4-connected component of the pixels with seg[] != 0 in a
+ * bw x bh box (row stride ss), in place: other pixels are set to 0. Ties:
+ * the component met first in row-major order. Labels live in a copy with a
+ * one-pixel empty border, so neighbours need no bounds checks. */
+static hs_status largest_component(uint8_t *seg, size_t ss, int bw, int bh) {
+    const size_t pw = (size_t)bw + 2, B = pw * ((size_t)bh + 2);
+    int32_t *label = hs__calloc(B, sizeof(int32_t), "components"); /* 0 background, -1 unvisited */
+    int32_t *queue = hs__alloc((size_t)bw * bh, sizeof(int32_t), "components");
     if (!label || !queue) { free(label); free(queue); return HS_ERR_NO_MEMORY; }
+    for (int y = 0; y < bh; y++) {
+        const uint8_t *srow = seg + (size_t)y * ss;
+        int32_t *lrow = label + (size_t)(y + 1) * pw + 1;
+        for (int x = 0; x < bw; x++) lrow[x] = -(int32_t)(srow[x] != 0);
+    }
+    const int32_t off[4] = {-1, 1, -(int32_t)pw, (int32_t)pw};
     int32_t nl = 0, best = 0;
     size_t best_size = 0;
-#define SEG(b) seg[(size_t)(v0 + (b) / bw) * w + u0 + (b) % bw]
-    for (size_t s = 0; s < B; s++) {
-        if (!SEG(s) || label[s]) continue;
-        nl++;
-        size_t qh = 0, qt = 0;
-        queue[qt++] = (int32_t)s;
-        label[s] = nl;
-        while (qh < qt) {
-            int32_t i = queue[qh++];
-            int u = i % bw, v = i / bw;
-            int32_t nb[4] = {u > 0 ? i - 1 : -1, u < bw - 1 ? i + 1 : -1, v > 0 ? i - bw : -1,
-                             v < bh - 1 ? i + bw : -1};
-            for (int k = 0; k < 4; k++)
-                if (nb[k] >= 0 && SEG(nb[k]) && !label[nb[k]]) {
-                    label[nb[k]] = nl;
-                    queue[qt++] = nb[k];
+    for (int y = 0; y < bh; y++)
+        for (int x = 0; x < bw; x++) {
+            int32_t s0 = (int32_t)((size_t)(y + 1) * pw + 1 + x);
+            if (label[s0] != -1) continue;
+            nl++;
+            size_t qh = 0, qt = 0;
+            queue[qt++] = s0;
+            label[s0] = nl;
+            while (qh < qt) {
+                int32_t i = queue[qh++];
+                for (int k = 0; k < 4; k++) {
+                    int32_t j = i + off[k];
+                    if (label[j] == -1) { label[j] = nl; queue[qt++] = j; }
                 }
+            }
+            if (qt > best_size) { best_size = qt; best = nl; }
         }
-        if (qt > best_size) { best_size = qt; best = nl; }
+    for (int y = 0; y < bh; y++) {
+        uint8_t *srow = seg + (size_t)y * ss;
+        const int32_t *lrow = label + (size_t)(y + 1) * pw + 1;
+        for (int x = 0; x < bw; x++) srow[x] = (uint8_t)(lrow[x] == best && best != 0);
     }
-    for (size_t s = 0; s < B; s++)
-        if (SEG(s) && label[s] != best) SEG(s) = 0;
-#undef SEG
     free(label);
     free(queue);
     return HS_OK;
+}
+
+/* The continuity tests |dn scale - d scale| <= k tau(d scale) (k = 1, 2) as
+ * exact integer intervals of dn: fl(dn * scale) is monotone in dn, so the dn
+ * passing the floating-point test form [d - lo, d + hi]. Computed lazily per
+ * depth value d in [dmin, dmax]. lo is capped at d - 1 so that dn = 0 (no
+ * data) never passes. */
+typedef struct {
+    int32_t *t; /* 4 per d: lo1, hi1, lo2, hi2; lo1 = -1: not computed */
+    unsigned dmin;
+    double f, scale;
+} cont_tab;
+
+static int cont_pass(unsigned dn, double zz, double lim, double scale) {
+    return fabs(dn * scale - zz) <= lim;
+}
+static const int32_t *cont_get(cont_tab *T, unsigned d) {
+    int32_t *e = &T->t[4 * (size_t)(d - T->dmin)];
+    if (e[0] >= 0) return e;
+    const double scale = T->scale, zz = d * scale, tau = hs__pp_jump_threshold(zz, T->f, scale);
+    for (int k = 1; k <= 2; k++) {
+        const double lim = tau * k; /* == 2 * tau for k = 2 */
+        double est = lim / scale;
+        long hmax = 65535 - (long)d, lmax = (long)d - 1;
+        long hi = est < (double)hmax ? (long)est : hmax, lo = est < (double)lmax ? (long)est : lmax;
+        if (hi < 0) hi = 0;
+        if (lo < 0) lo = 0;
+        while (hi < hmax && cont_pass(d + (unsigned)hi + 1, zz, lim, scale)) hi++;
+        while (hi > 0 && !cont_pass(d + (unsigned)hi, zz, lim, scale)) hi--;
+        while (lo < lmax && cont_pass(d - (unsigned)lo - 1, zz, lim, scale)) lo++;
+        while (lo > 0 && !cont_pass(d - (unsigned)lo, zz, lim, scale)) lo--;
+        e[2 * (k - 1)] = (int32_t)lo;
+        e[2 * (k - 1) + 1] = (int32_t)hi;
+    }
+    return e;
+}
+/* dn within [d - lo, d + hi] */
+#define CONT(dn, d, lo, hi) ((uint32_t)((int32_t)(dn) - (int32_t)(d) + (lo)) <= (uint32_t)((lo) + (hi)))
+
+/* ax[] (increasing) index range [*a, *b] with lo <= ax[i] <= hi. */
+static void table_range(const double *ax, int n, double lo, double hi, int *a, int *b) {
+    int i = 0, j = n - 1;
+    while (i < n && ax[i] < lo) i++;
+    while (j >= 0 && ax[j] > hi) j--;
+    *a = i;
+    *b = j;
 }
 
 hs_status hs__preprocess_depth(const hs__depth_frame *f, const hs__pp_params *p, const char *name,
                                hs__cloud *out, size_t *num_raw) {
     memset(out, 0, sizeof *out);
     const int w = f->w, h = f->h;
-    const size_t N = (size_t)w * h;
     const uint16_t *D = f->depth;
     const double scale = f->depth_scale;
     hs_status st = HS_OK;
-    uint8_t *seg = hs__alloc(N, 1, "segmentation");
-    uint8_t *keep = hs__alloc(N, 1, "segmentation");
+    uint8_t *seg = NULL;
+    uint16_t *E = NULL, *K = NULL;
+    cont_tab T = {NULL, 0, 0, 0};
     double *ax = hs__alloc((size_t)w, sizeof(double), "tables");
     double *ay = hs__alloc((size_t)h, sizeof(double), "tables");
     size_t *cand = NULL, *sel = NULL;
     double *cp = NULL;
-    if (!seg || !keep || !ax || !ay) { st = HS_ERR_NO_MEMORY; goto out; }
+    if (!ax || !ay) { st = HS_ERR_NO_MEMORY; goto out; }
     for (int u = 0; u < w; u++) ax[u] = (u - f->cx) / f->fx;
     for (int v = 0; v < h; v++) ay[v] = (v - f->cy) / f->fy;
     const double fpix = fmin(f->fx, f->fy);
@@ -433,33 +605,19 @@ hs_status hs__preprocess_depth(const hs__depth_frame *f, const hs__pp_params *p,
         klo = (unsigned)ceil(a);
         khi = b < 0 ? 0 : (unsigned)floor(b);
     }
+    /* the counts over the whole frame (vectorizable) */
     size_t raw = 0, inrange = 0;
-    int u0 = w, u1 = -1, v0 = h, v1 = -1;
+    const uint16_t lo16 = (uint16_t)(dlo <= dhi ? dlo : 0), span16 = (uint16_t)(dlo <= dhi ? dhi - dlo : 0);
     for (int v = 0; v < h; v++) {
         const uint16_t *row = D + (size_t)v * w;
-        uint8_t *srow = seg + (size_t)v * w;
+        uint32_t nr = 0, ni = 0;
         for (int u = 0; u < w; u++) {
-            unsigned d = row[u];
-            raw += d != 0;
-            int s = VALID(d);
-            inrange += (size_t)s;
-            if (s && use_mask) s = f->mask[(size_t)v * w + u] != 0;
-            if (s && use_kp) {
-                if (d < klo || d > khi) s = 0;
-                else {
-                    double zz = d * scale;
-                    double e0 = ax[u] * zz - c[0], e1 = ay[v] * zz - c[1], e2 = zz - c[2];
-                    s = e0 * e0 + e1 * e1 + e2 * e2 <= r2;
-                }
-            }
-            srow[u] = (uint8_t)s;
-            if (s) {
-                if (u < u0) u0 = u;
-                if (u > u1) u1 = u;
-                if (v < v0) v0 = v;
-                v1 = v;
-            }
+            uint16_t d = row[u];
+            nr += d != 0;
+            ni += (uint16_t)(d - lo16) <= span16;
         }
+        raw += nr;
+        inrange += dlo <= dhi ? ni : 0;
     }
     *num_raw = raw;
     if (raw == 0) { st = empty(name, "no pixel has depth data (all zero)"); goto out; }
@@ -469,52 +627,134 @@ hs_status hs__preprocess_depth(const hs__depth_frame *f, const hs__pp_params *p,
         st = HS_ERR_NUMERIC;
         goto out;
     }
+
+    /* 2. segmentation, inside the search box [U0, U1] x [V0, V1]: the whole
+     * frame, or with keypoints the image of the box around the sphere
+     * |P - c| <= radius within the depth band (enlarged by a margin, so that
+     * every pixel passing the test lies inside it). */
+    int U0 = 0, U1 = w - 1, V0 = 0, V1 = h - 1;
+    const unsigned qlo = klo > dlo ? klo : dlo, qhi = khi < dhi ? khi : dhi;
+    const unsigned qspan = qhi - qlo; /* used only when qlo <= qhi */
+    if (use_kp) {
+        const double rr = p->radius * (1 + 1e-6) + 1e-6;
+        double zl = fmax(qlo * scale, c[2] - rr), zh = fmin(qhi * scale, c[2] + rr);
+        if (qlo > qhi || !(zl <= zh) || !(zl > 0)) { U1 = -1; V1 = -1; }
+        else {
+            double xl = fmin((c[0] - rr) / zl, (c[0] - rr) / zh), xh = fmax((c[0] + rr) / zl, (c[0] + rr) / zh);
+            double yl = fmin((c[1] - rr) / zl, (c[1] - rr) / zh), yh = fmax((c[1] + rr) / zl, (c[1] + rr) / zh);
+            table_range(ax, w, xl - 1e-9 * (1 + fabs(xl)), xh + 1e-9 * (1 + fabs(xh)), &U0, &U1);
+            table_range(ay, h, yl - 1e-9 * (1 + fabs(yl)), yh + 1e-9 * (1 + fabs(yh)), &V0, &V1);
+        }
+    }
+    if (U1 < U0 || V1 < V0) { st = empty(name, "no pixel is left after hand segmentation"); goto out; }
+    /* seg: the search box, row stride SW; (u, v) at SEG(u, v) */
+    const size_t SW = (size_t)(U1 - U0 + 1);
+    seg = hs__alloc(SW * (size_t)(V1 - V0 + 1), 1, "segmentation");
+    if (!seg) { st = HS_ERR_NO_MEMORY; goto out; }
+#define SEG(u, v) seg[(size_t)((v) - V0) * SW + (size_t)((u) - U0)]
+    int u0 = w, u1 = -1, v0 = h, v1 = -1;
+    for (int v = V0; v <= V1; v++) {
+        const uint16_t *row = D + (size_t)v * w;
+        const uint8_t *mrow = use_mask ? f->mask + (size_t)v * w : NULL;
+        uint8_t *srow = &SEG(U0, v);
+        int any = 0;
+        for (int u = U0; u <= U1; u++) {
+            unsigned d = row[u];
+            int s;
+            if (use_kp) { /* VALID(d) && klo <= d <= khi && within the sphere */
+                s = d - qlo <= qspan;
+                if (s) {
+                    double zz = d * scale;
+                    double e0 = ax[u] * zz - c[0], e1 = ay[v] * zz - c[1], e2 = zz - c[2];
+                    s = e0 * e0 + e1 * e1 + e2 * e2 <= r2;
+                }
+            } else {
+                s = VALID(d);
+                if (s && use_mask) s = mrow[u] != 0;
+            }
+            srow[u - U0] = (uint8_t)s;
+            if (s) {
+                if (u < u0) u0 = u;
+                if (u > u1) u1 = u;
+                any = 1;
+            }
+        }
+        if (any) {
+            if (v < v0) v0 = v;
+            v1 = v;
+        }
+    }
     if (u1 < 0) { st = empty(name, "no pixel is left after hand segmentation"); goto out; }
+    const int bw = u1 - u0 + 1, bh = v1 - v0 + 1;
+
+    /* E: the depth of the valid pixels of the box [u0-2, u1+2] x [v0-2, v1+2]
+     * (0 elsewhere, also outside the frame); stride EW, (u, v) at EI(u, v) */
+    const size_t EW = (size_t)bw + 4;
+    E = hs__calloc(EW * ((size_t)bh + 4), sizeof(uint16_t), "segmentation");
+    if (!E) { st = HS_ERR_NO_MEMORY; goto out; }
+#define EI(u, v) ((size_t)((v) - v0 + 2) * EW + (size_t)((u) - u0 + 2))
+    unsigned dmin = 65535, dmax = 0;
+    for (int v = v0 - 2 < 0 ? 0 : v0 - 2; v <= v1 + 2 && v < h; v++)
+        for (int u = u0 - 2 < 0 ? 0 : u0 - 2; u <= u1 + 2 && u < w; u++) {
+            unsigned d = D[(size_t)v * w + u];
+            if (VALID(d)) {
+                E[EI(u, v)] = (uint16_t)d;
+                if (d < dmin) dmin = d;
+                if (d > dmax) dmax = d;
+            }
+        }
+    T.dmin = dmin;
+    T.f = fpix;
+    T.scale = scale;
+    T.t = hs__alloc((size_t)(dmax - dmin + 1), 4 * sizeof(int32_t), "continuity");
+    if (!T.t) { st = HS_ERR_NO_MEMORY; goto out; }
+    memset(T.t, 0xff, (size_t)(dmax - dmin + 1) * 4 * sizeof(int32_t));
 
     if (!p->keep_all) {
         /* 2. (no mask) the largest connected component */
         if (!f->mask) {
-            st = largest_component(seg, w, u0, u1, v0, v1);
+            st = largest_component(&SEG(u0, v0), SW, bw, bh);
             if (st != HS_OK) goto out;
         }
-        /* 3. flying pixels: keep receives the survivors (inside the box) */
+        /* 3. flying pixels: K receives the depth of the survivors (0 elsewhere,
+         * same layout as E) */
+        K = hs__calloc(EW * ((size_t)bh + 4), sizeof(uint16_t), "segmentation");
+        if (!K) { st = HS_ERR_NO_MEMORY; goto out; }
+        const ptrdiff_t ew = (ptrdiff_t)EW;
+        const ptrdiff_t nb8[8] = {-ew - 1, -ew, -ew + 1, -1, 1, ew - 1, ew, ew + 1};
         for (int v = v0; v <= v1; v++)
             for (int u = u0; u <= u1; u++) {
-                size_t i = (size_t)v * w + u;
-                keep[i] = 0;
-                if (!seg[i]) continue;
-                double zz = D[i] * scale, tau = hs__pp_jump_threshold(zz, fpix, scale);
+                if (!SEG(u, v)) continue;
+                size_t e = EI(u, v);
+                unsigned d = E[e];
+                const int32_t *t = cont_get(&T, d);
+                const int32_t lo = t[0], hi = t[1];
                 int cont = 0;
-                for (int dv = -1; dv <= 1; dv++)
-                    for (int du = -1; du <= 1; du++) {
-                        int uu = u + du, vv = v + dv;
-                        if ((!du && !dv) || uu < 0 || vv < 0 || uu >= w || vv >= h) continue;
-                        unsigned dn = D[(size_t)vv * w + uu];
-                        if (VALID(dn) && fabs(dn * scale - zz) <= tau) cont++;
-                    }
-                keep[i] = cont >= 3;
+                for (int k = 0; k < 8; k++) cont += CONT(E[e + nb8[k]], d, lo, hi);
+                if (cont >= 3) K[e] = (uint16_t)d;
             }
         /* 4. outliers: seg receives the result */
         for (int v = v0; v <= v1; v++)
             for (int u = u0; u <= u1; u++) {
-                size_t i = (size_t)v * w + u;
-                seg[i] = 0;
-                if (!keep[i]) continue;
-                double zz = D[i] * scale, tau2 = 2 * hs__pp_jump_threshold(zz, fpix, scale);
-                int cnt = 0;
-                for (int vv = v - 2 < v0 ? v0 : v - 2; vv <= v + 2 && vv <= v1; vv++)
-                    for (int uu = u - 2 < u0 ? u0 : u - 2; uu <= u + 2 && uu <= u1; uu++) {
-                        size_t j = (size_t)vv * w + uu;
-                        if (j != i && keep[j] && fabs(D[j] * scale - zz) <= tau2) cnt++;
-                    }
-                seg[i] = cnt >= MIN_NEIGHBOURS;
+                size_t e = EI(u, v);
+                unsigned d = K[e];
+                SEG(u, v) = 0;
+                if (!d) continue;
+                const int32_t *t = cont_get(&T, d);
+                const int32_t lo = t[2], hi = t[3];
+                int cnt = -1; /* the pixel itself passes */
+                for (int dv = -2; dv <= 2 && cnt < MIN_NEIGHBOURS; dv++) {
+                    const uint16_t *kr = &K[e + (ptrdiff_t)dv * ew];
+                    for (int du = -2; du <= 2; du++) cnt += CONT(kr[du], d, lo, hi);
+                }
+                SEG(u, v) = cnt >= MIN_NEIGHBOURS;
             }
     }
 
     /* candidates, in row-major order */
     size_t nc = 0;
     for (int v = v0; v <= v1; v++)
-        for (int u = u0; u <= u1; u++) nc += seg[(size_t)v * w + u] != 0;
+        for (int u = u0; u <= u1; u++) nc += SEG(u, v) != 0;
     if (nc == 0) {
         st = empty(name, "no point is left after flying-pixel and outlier removal");
         goto out;
@@ -525,8 +765,8 @@ hs_status hs__preprocess_depth(const hs__depth_frame *f, const hs__pp_params *p,
     nc = 0;
     for (int v = v0; v <= v1; v++)
         for (int u = u0; u <= u1; u++) {
+            if (!SEG(u, v)) continue;
             size_t i = (size_t)v * w + u;
-            if (!seg[i]) continue;
             double zz = D[i] * scale;
             cand[nc] = i;
             cp[3 * nc] = ax[u] * zz;
@@ -548,26 +788,28 @@ hs_status hs__preprocess_depth(const hs__depth_frame *f, const hs__pp_params *p,
     if (!out->xyz || !out->nrm) { st = HS_ERR_NO_MEMORY; goto out; }
     out->n = ns;
 
-    /* 6. normals */
+    /* 6. normals: the valid pixels of the 5x5 window continuous with the
+     * centre (tau for the 8-neighbours, 2 tau for the outer ring) */
     for (size_t k = 0; k < ns; k++) {
         size_t ci = sel[k], i = cand[ci];
         const double *P = &cp[3 * ci];
         memcpy(&out->xyz[3 * k], P, 3 * sizeof(double));
         int u = (int)(i % (size_t)w), v = (int)(i / (size_t)w);
-        double zz = D[i] * scale, tau = hs__pp_jump_threshold(zz, fpix, scale);
+        size_t e = EI(u, v);
+        unsigned d = E[e];
+        const int32_t *t = cont_get(&T, d);
         pca_acc acc;
         memset(&acc, 0, sizeof acc);
         for (int dv = -2; dv <= 2; dv++) {
             int vv = v + dv;
-            if (vv < 0 || vv >= h) continue;
+            const uint16_t *er = &E[e + (ptrdiff_t)dv * (ptrdiff_t)EW];
             for (int du = -2; du <= 2; du++) {
+                unsigned dn = er[du];
+                int ring = abs(du) > abs(dv) ? abs(du) : abs(dv);
+                const int32_t lo = t[ring == 2 ? 2 : 0], hi = t[ring == 2 ? 3 : 1];
+                if (!CONT(dn, d, lo, hi)) continue;
                 int uu = u + du;
-                if (uu < 0 || uu >= w) continue;
-                unsigned dn = D[(size_t)vv * w + uu];
-                if (!VALID(dn)) continue;
                 double zn = dn * scale;
-                int dist = abs(du) > abs(dv) ? abs(du) : abs(dv);
-                if (fabs(zn - zz) > tau * (dist ? dist : 1)) continue;
                 double q[3] = {ax[uu] * zn - P[0], ay[vv] * zn - P[1], zn - P[2]};
                 pca_add(&acc, q);
             }
@@ -575,8 +817,10 @@ hs_status hs__preprocess_depth(const hs__depth_frame *f, const hs__pp_params *p,
         pca_normal(&acc, P, &out->nrm[3 * k]);
     }
 #undef VALID
+#undef SEG
+#undef EI
 out:
-    free(seg); free(keep); free(ax); free(ay);
+    free(seg); free(E); free(K); free(T.t); free(ax); free(ay);
     free(cand); free(sel); free(cp);
     if (st != HS_OK) hs__cloud_free(out);
     return st;

@@ -2,6 +2,8 @@
  * test_scan.c — depth frames in: exact back-projection of synthetic planes
  * and spheres, mask, left-hand mirroring, keypoint segmentation, flying
  * pixels, PLY ascii/binary round trips, subsampling count and determinism,
+ * bit-identical results of the optimized preprocessing and a verbatim
+ * reference copy of the straightforward one (test and synthetic frames),
  * normals, datasets, and every malformed input we know of (each must fail
  * with the right status and a message naming the file and the field), plus
  * every truncated prefix of a valid PNG and binary PLY.
@@ -133,6 +135,526 @@ static uint16_t *sphere_image(int w, int h, double fx, double fy, double cx, dou
         CHECKF(strstr(tu_m, s1) != NULL, "message \"%s\" lacks \"%s\"", tu_m, s1);                 \
         CHECKF(strstr(tu_m, s2) != NULL, "message \"%s\" lacks \"%s\"", tu_m, s2);                 \
     } while (0)
+
+
+/* ---- reference: the straightforward preprocessing -------------------------- */
+
+/* The image-frame preprocessing as first written (whole-frame passes,
+ * floating-point continuity tests, plain O(m n) farthest-point sampling),
+ * kept verbatim as the reference: the optimized code must give bit-identical
+ * points, normals and counts. */
+#include <float.h>
+#define PLY_RADIUS 0.01
+#define MIN_NEIGHBOURS 4
+#define FPS_MAX_POINTS 5000
+#define hs__pp_subsample ref_pp_subsample
+#define hs__preprocess_depth ref_preprocess_depth
+#define hs__pp_jump_threshold ref_jump_threshold
+static double ref_jump_threshold(double z, double f, double depth_scale) {
+    return 3.0 * z / f + 2.0 * depth_scale + 0.002;
+}
+static hs_status ref_pp_subsample(const double *P, size_t n, size_t m, size_t *sel, size_t *count);
+static hs_status ref_preprocess_depth(const hs__depth_frame *f, const hs__pp_params *p, const char *name,
+                                      hs__cloud *out, size_t *num_raw);
+/* ---- small linear algebra ------------------------------------------------ */
+
+/* Unit eigenvector of the smallest eigenvalue of a symmetric 3x3 matrix
+ * (cyclic Jacobi). */
+static void smallest_eigvec(const double C[6] /* xx xy xz yy yz zz */, double n[3]) {
+    double a[3][3] = {{C[0], C[1], C[2]}, {C[1], C[3], C[4]}, {C[2], C[4], C[5]}};
+    double V[3][3] = {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}};
+    for (int sweep = 0; sweep < 12; sweep++) {
+        double off = fabs(a[0][1]) + fabs(a[0][2]) + fabs(a[1][2]);
+        double scale = fabs(a[0][0]) + fabs(a[1][1]) + fabs(a[2][2]);
+        if (off <= 1e-15 * scale || off == 0) break;
+        for (int p = 0; p < 2; p++)
+            for (int q = p + 1; q < 3; q++) {
+                if (a[p][q] == 0) continue;
+                double theta = (a[q][q] - a[p][p]) / (2 * a[p][q]);
+                double t = (theta >= 0 ? 1 : -1) / (fabs(theta) + sqrt(theta * theta + 1));
+                double c = 1 / sqrt(t * t + 1), s = t * c;
+                for (int k = 0; k < 3; k++) { /* A = A J */
+                    double akp = a[k][p], akq = a[k][q];
+                    a[k][p] = c * akp - s * akq;
+                    a[k][q] = s * akp + c * akq;
+                }
+                for (int k = 0; k < 3; k++) { /* A = J^T A */
+                    double apk = a[p][k], aqk = a[q][k];
+                    a[p][k] = c * apk - s * aqk;
+                    a[q][k] = s * apk + c * aqk;
+                }
+                for (int k = 0; k < 3; k++) {
+                    double vkp = V[k][p], vkq = V[k][q];
+                    V[k][p] = c * vkp - s * vkq;
+                    V[k][q] = s * vkp + c * vkq;
+                }
+            }
+    }
+    int m = 0;
+    if (a[1][1] < a[m][m]) m = 1;
+    if (a[2][2] < a[m][m]) m = 2;
+    n[0] = V[0][m]; n[1] = V[1][m]; n[2] = V[2][m];
+    double l = hs__v3_norm(n);
+    if (l > 0) { n[0] /= l; n[1] /= l; n[2] /= l; }
+}
+
+/* Accumulates points; normal from their covariance, facing the camera. */
+typedef struct { double s[3], ss[6]; size_t n; } pca_acc;
+static void pca_add(pca_acc *a, const double *p) {
+    a->s[0] += p[0]; a->s[1] += p[1]; a->s[2] += p[2];
+    a->ss[0] += p[0] * p[0]; a->ss[1] += p[0] * p[1]; a->ss[2] += p[0] * p[2];
+    a->ss[3] += p[1] * p[1]; a->ss[4] += p[1] * p[2]; a->ss[5] += p[2] * p[2];
+    a->n++;
+}
+static void toward_camera(const double *P, double *n) {
+    double l = hs__v3_norm(P);
+    if (l > 0) { n[0] = -P[0] / l; n[1] = -P[1] / l; n[2] = -P[2] / l; }
+    else { n[0] = 0; n[1] = 0; n[2] = -1; }
+}
+/* Points are accumulated relative to the centre point P for accuracy. */
+static void pca_normal(const pca_acc *a, const double *P, double *n) {
+    if (a->n < 3) { toward_camera(P, n); return; }
+    double k = 1.0 / (double)a->n, m[3] = {a->s[0] * k, a->s[1] * k, a->s[2] * k};
+    double C[6] = {a->ss[0] * k - m[0] * m[0], a->ss[1] * k - m[0] * m[1], a->ss[2] * k - m[0] * m[2],
+                   a->ss[3] * k - m[1] * m[1], a->ss[4] * k - m[1] * m[2], a->ss[5] * k - m[2] * m[2]};
+    smallest_eigvec(C, n);
+    if (!(hs__v3_norm(n) > 0.5)) { toward_camera(P, n); return; }
+    if (hs__v3_dot(n, P) > 0) { n[0] = -n[0]; n[1] = -n[1]; n[2] = -n[2]; }
+}
+
+/* ---- voxel hashing --------------------------------------------------------- */
+
+typedef struct {
+    size_t cap; /* power of two */
+    int bits;
+    uint64_t *keys;
+    uint32_t *stamp;
+    uint32_t *val;
+    uint32_t gen;
+} vhash;
+
+static hs_status vhash_init(vhash *H, size_t n) {
+    memset(H, 0, sizeof *H);
+    size_t cap = 16;
+    int bits = 4;
+    while (cap < 2 * n + 16) { cap <<= 1; bits++; }
+    H->cap = cap;
+    H->bits = bits;
+    H->keys = hs__alloc(cap, sizeof(uint64_t), "voxel hash");
+    H->stamp = hs__calloc(cap, sizeof(uint32_t), "voxel hash");
+    H->val = hs__alloc(cap, sizeof(uint32_t), "voxel hash");
+    if (!H->keys || !H->stamp || !H->val) return HS_ERR_NO_MEMORY;
+    return HS_OK;
+}
+static void vhash_free(vhash *H) {
+    free(H->keys); free(H->stamp); free(H->val);
+    memset(H, 0, sizeof *H);
+}
+/* Slot of key; *fresh = 1 if newly inserted (val to be set by caller). */
+static size_t vhash_slot(vhash *H, uint64_t key, int *fresh) {
+    size_t mask = H->cap - 1, s = (size_t)((key * 0x9E3779B97F4A7C15ull) >> (64 - H->bits));
+    while (H->stamp[s] == H->gen) {
+        if (H->keys[s] == key) { *fresh = 0; return s; }
+        s = (s + 1) & mask;
+    }
+    H->stamp[s] = H->gen;
+    H->keys[s] = key;
+    *fresh = 1;
+    return s;
+}
+static void vhash_clear(vhash *H) {
+    if (++H->gen == 0) { memset(H->stamp, 0, H->cap * sizeof(uint32_t)); H->gen = 1; }
+}
+
+#define KEY_MAX ((1u << 21) - 2)
+static uint64_t voxel_key(const double *p, const double *mn, double inv_h, uint32_t c[3]) {
+    for (int k = 0; k < 3; k++) {
+        double t = (p[k] - mn[k]) * inv_h;
+        c[k] = t <= 0 ? 0 : t >= KEY_MAX ? KEY_MAX : (uint32_t)t;
+    }
+    return (uint64_t)c[0] | (uint64_t)c[1] << 21 | (uint64_t)c[2] << 42;
+}
+
+static void bbox(const double *P, size_t n, double *mn, double *mx) {
+    mn[0] = mn[1] = mn[2] = DBL_MAX;
+    mx[0] = mx[1] = mx[2] = -DBL_MAX;
+    for (size_t i = 0; i < n; i++)
+        for (int k = 0; k < 3; k++) {
+            if (P[3 * i + k] < mn[k]) mn[k] = P[3 * i + k];
+            if (P[3 * i + k] > mx[k]) mx[k] = P[3 * i + k];
+        }
+}
+
+/* Occupied voxels at cell size h; with rep/repd, the point nearest each
+ * occupied cell's centre (rep[cell], cells numbered in order of first
+ * occurrence). */
+static size_t voxel_pass(const double *P, size_t n, const double *mn, double h, vhash *H, size_t *rep,
+                         double *repd) {
+    vhash_clear(H);
+    double inv = 1.0 / h;
+    size_t occ = 0;
+    for (size_t i = 0; i < n; i++) {
+        uint32_t c[3];
+        uint64_t key = voxel_key(&P[3 * i], mn, inv, c);
+        int fresh;
+        size_t s = vhash_slot(H, key, &fresh);
+        if (fresh) H->val[s] = (uint32_t)occ++;
+        if (rep) {
+            double d = 0;
+            for (int k = 0; k < 3; k++) {
+                double e = P[3 * i + k] - (mn[k] + (c[k] + 0.5) * h);
+                d += e * e;
+            }
+            uint32_t v = H->val[s];
+            if (fresh || d < repd[v]) { rep[v] = i; repd[v] = d; }
+        }
+    }
+    return occ;
+}
+
+static int cmp_size(const void *a, const void *b) {
+    size_t x = *(const size_t *)a, y = *(const size_t *)b;
+    return x < y ? -1 : x > y;
+}
+
+static hs_status hs__pp_subsample(const double *P, size_t n, size_t m, size_t *sel, size_t *count) {
+    *count = 0;
+    if (n <= m) {
+        for (size_t i = 0; i < n; i++) sel[i] = i;
+        *count = n;
+        return HS_OK;
+    }
+    if (m == 0) return HS_OK;
+    double mn[3], mx[3];
+    bbox(P, n, mn, mx);
+    double ext = fmax(mx[0] - mn[0], fmax(mx[1] - mn[1], mx[2] - mn[2]));
+    if (!(ext > 0)) { sel[0] = 0; *count = 1; return HS_OK; }
+    int use_fps = m <= FPS_MAX_POINTS;
+    double hmin = ext / (double)(KEY_MAX - 1);
+
+    vhash H;
+    hs_status st = vhash_init(&H, n);
+    size_t *rep = hs__alloc(n, sizeof(size_t), "subsample");
+    double *repd = hs__alloc(n, sizeof(double), "subsample");
+    double *dist = NULL;
+    if (st != HS_OK || !rep || !repd) { st = HS_ERR_NO_MEMORY; goto out; }
+
+    /* Search the cell size. occ(h) is roughly area / h^2 and decreasing. */
+    double lo = hmin, hi = 2 * ext; /* occ(lo) largest, occ(hi) <= 8 */
+    size_t hi_target = use_fps ? m + m / 4 : m, lo_target = use_fps ? m : (m * 9) / 10;
+    double best_ge = hmin, best_le = hi; /* smallest occ >= m / largest occ <= m */
+    size_t occ_ge = SIZE_MAX, occ_le = 0;
+    double h = ext / sqrt((double)m);
+    for (int it = 0; it < 40; it++) {
+        if (!(h > lo && h < hi)) h = sqrt(lo * hi);
+        size_t occ = voxel_pass(P, n, mn, h, &H, NULL, NULL);
+        if (occ >= m && occ < occ_ge) { occ_ge = occ; best_ge = h; }
+        if (occ <= m && occ > occ_le) { occ_le = occ; best_le = h; }
+        if (occ >= lo_target && occ <= hi_target) break;
+        if (occ > hi_target) lo = h; else hi = h;
+        if (hi / lo < 1.0001) break;
+        /* area model: occ * h^2 ~ const */
+        h = h * sqrt((double)occ / (0.5 * (double)(lo_target + hi_target)));
+    }
+    if (use_fps && occ_ge == SIZE_MAX) { /* duplicates: fewer distinct cells than m */
+        best_ge = hmin;
+    }
+    double hsel = use_fps ? best_ge : best_le;
+    size_t occ = voxel_pass(P, n, mn, hsel, &H, rep, repd);
+
+    if (!use_fps || occ <= m) {
+        size_t k = occ < m ? occ : m;
+        memcpy(sel, rep, k * sizeof(size_t));
+        *count = k;
+    } else {
+        /* farthest-point sampling of the occ representatives down to m */
+        dist = hs__alloc(occ, sizeof(double), "subsample");
+        if (!dist) { st = HS_ERR_NO_MEMORY; goto out; }
+        double c[3] = {0, 0, 0};
+        for (size_t i = 0; i < occ; i++) hs__v3_add(c, &P[3 * rep[i]], c);
+        for (int k = 0; k < 3; k++) c[k] /= (double)occ;
+        size_t cur = 0;
+        double bd = DBL_MAX;
+        for (size_t i = 0; i < occ; i++) {
+            double e[3];
+            hs__v3_sub(&P[3 * rep[i]], c, e);
+            double d = hs__v3_dot(e, e);
+            if (d < bd) { bd = d; cur = i; }
+        }
+        for (size_t i = 0; i < occ; i++) dist[i] = DBL_MAX;
+        for (size_t k = 0; k < m; k++) {
+            sel[k] = rep[cur];
+            dist[cur] = -1; /* taken */
+            const double *q = &P[3 * rep[cur]];
+            size_t nxt = 0;
+            double far = -1;
+            for (size_t i = 0; i < occ; i++) {
+                if (dist[i] < 0) continue;
+                const double *p = &P[3 * rep[i]];
+                double e0 = p[0] - q[0], e1 = p[1] - q[1], e2 = p[2] - q[2];
+                double d = e0 * e0 + e1 * e1 + e2 * e2;
+                if (d < dist[i]) dist[i] = d;
+                if (dist[i] > far) { far = dist[i]; nxt = i; }
+            }
+            cur = nxt;
+        }
+        *count = m;
+    }
+    qsort(sel, *count, sizeof(size_t), cmp_size);
+out:
+    vhash_free(&H);
+    free(rep);
+    free(repd);
+    free(dist);
+    return st;
+}
+
+/* ---- image frames ---------------------------------------------------------- */
+
+static hs_status empty(const char *name, const char *why) {
+    return hs__error(HS_ERR_NUMERIC, "%s: empty frame: %s", name, why);
+}
+
+/* The largest 4-connected component of seg (values 1) inside the box
+ * [u0, u1] x [v0, v1] (seg is 0 outside it), in place: other pixels are set
+ * to 0. Ties: the component met first in row-major order. */
+static hs_status largest_component(uint8_t *seg, int w, int u0, int u1, int v0, int v1) {
+    const int bw = u1 - u0 + 1, bh = v1 - v0 + 1;
+    size_t B = (size_t)bw * bh;
+    int32_t *label = hs__calloc(B, sizeof(int32_t), "components");
+    int32_t *queue = hs__alloc(B, sizeof(int32_t), "components");
+    if (!label || !queue) { free(label); free(queue); return HS_ERR_NO_MEMORY; }
+    int32_t nl = 0, best = 0;
+    size_t best_size = 0;
+#define SEG(b) seg[(size_t)(v0 + (b) / bw) * w + u0 + (b) % bw]
+    for (size_t s = 0; s < B; s++) {
+        if (!SEG(s) || label[s]) continue;
+        nl++;
+        size_t qh = 0, qt = 0;
+        queue[qt++] = (int32_t)s;
+        label[s] = nl;
+        while (qh < qt) {
+            int32_t i = queue[qh++];
+            int u = i % bw, v = i / bw;
+            int32_t nb[4] = {u > 0 ? i - 1 : -1, u < bw - 1 ? i + 1 : -1, v > 0 ? i - bw : -1,
+                             v < bh - 1 ? i + bw : -1};
+            for (int k = 0; k < 4; k++)
+                if (nb[k] >= 0 && SEG(nb[k]) && !label[nb[k]]) {
+                    label[nb[k]] = nl;
+                    queue[qt++] = nb[k];
+                }
+        }
+        if (qt > best_size) { best_size = qt; best = nl; }
+    }
+    for (size_t s = 0; s < B; s++)
+        if (SEG(s) && label[s] != best) SEG(s) = 0;
+#undef SEG
+    free(label);
+    free(queue);
+    return HS_OK;
+}
+
+static hs_status hs__preprocess_depth(const hs__depth_frame *f, const hs__pp_params *p, const char *name,
+                               hs__cloud *out, size_t *num_raw) {
+    memset(out, 0, sizeof *out);
+    const int w = f->w, h = f->h;
+    const size_t N = (size_t)w * h;
+    const uint16_t *D = f->depth;
+    const double scale = f->depth_scale;
+    hs_status st = HS_OK;
+    uint8_t *seg = hs__alloc(N, 1, "segmentation");
+    uint8_t *keep = hs__alloc(N, 1, "segmentation");
+    double *ax = hs__alloc((size_t)w, sizeof(double), "tables");
+    double *ay = hs__alloc((size_t)h, sizeof(double), "tables");
+    size_t *cand = NULL, *sel = NULL;
+    double *cp = NULL;
+    if (!seg || !keep || !ax || !ay) { st = HS_ERR_NO_MEMORY; goto out; }
+    for (int u = 0; u < w; u++) ax[u] = (u - f->cx) / f->fx;
+    for (int v = 0; v < h; v++) ay[v] = (v - f->cy) / f->fy;
+    const double fpix = fmin(f->fx, f->fy);
+
+    /* 1. back-projection. The depth range as integer bounds on the raw
+     * values, [dlo, dhi], exactly those d with depth_min <= d*scale <= depth_max. */
+    double lo_d = ceil(p->depth_min / scale), hi_d = floor(p->depth_max / scale);
+    if (lo_d < 1) lo_d = 1;
+    while (lo_d > 1 && (lo_d - 1) * scale >= p->depth_min) lo_d--;
+    while (lo_d <= 65535 && lo_d * scale < p->depth_min) lo_d++;
+    if (hi_d > 65535) hi_d = 65535;
+    while (hi_d < 65535 && (hi_d + 1) * scale <= p->depth_max) hi_d++;
+    while (hi_d >= 1 && hi_d * scale > p->depth_max) hi_d--;
+    const unsigned dlo = (unsigned)fmin(lo_d, 65536), dhi = (unsigned)fmax(hi_d, 0);
+#define VALID(d) ((unsigned)(d) >= dlo && (unsigned)(d) <= dhi)
+    const int use_kp = f->keypoints && !f->mask && !p->keep_all;
+    const int use_mask = f->mask && !p->keep_all;
+    double c[3] = {0, 0, 0}, r2 = p->radius * p->radius;
+    unsigned klo = 0, khi = 0;
+    if (use_kp) {
+        double kzmin = DBL_MAX, kzmax = -DBL_MAX;
+        int nk = 0;
+        for (int j = 0; j < HS_NUM_JOINTS; j++)
+            if (f->present[j]) {
+                hs__v3_add(c, &f->keypoints[3 * j], c);
+                kzmin = fmin(kzmin, f->keypoints[3 * j + 2]);
+                kzmax = fmax(kzmax, f->keypoints[3 * j + 2]);
+                nk++;
+            }
+        for (int k = 0; k < 3; k++) c[k] /= nk;
+        double a = fmax((kzmin - p->band) / scale, 0), b = fmin((kzmax + p->band) / scale, 65535);
+        klo = (unsigned)ceil(a);
+        khi = b < 0 ? 0 : (unsigned)floor(b);
+    }
+    size_t raw = 0, inrange = 0;
+    int u0 = w, u1 = -1, v0 = h, v1 = -1;
+    for (int v = 0; v < h; v++) {
+        const uint16_t *row = D + (size_t)v * w;
+        uint8_t *srow = seg + (size_t)v * w;
+        for (int u = 0; u < w; u++) {
+            unsigned d = row[u];
+            raw += d != 0;
+            int s = VALID(d);
+            inrange += (size_t)s;
+            if (s && use_mask) s = f->mask[(size_t)v * w + u] != 0;
+            if (s && use_kp) {
+                if (d < klo || d > khi) s = 0;
+                else {
+                    double zz = d * scale;
+                    double e0 = ax[u] * zz - c[0], e1 = ay[v] * zz - c[1], e2 = zz - c[2];
+                    s = e0 * e0 + e1 * e1 + e2 * e2 <= r2;
+                }
+            }
+            srow[u] = (uint8_t)s;
+            if (s) {
+                if (u < u0) u0 = u;
+                if (u > u1) u1 = u;
+                if (v < v0) v0 = v;
+                v1 = v;
+            }
+        }
+    }
+    *num_raw = raw;
+    if (raw == 0) { st = empty(name, "no pixel has depth data (all zero)"); goto out; }
+    if (inrange == 0) {
+        hs__error(HS_ERR_NUMERIC, "%s: empty frame: none of %zu pixels with depth lies in [%g, %g] m",
+                  name, raw, p->depth_min, p->depth_max);
+        st = HS_ERR_NUMERIC;
+        goto out;
+    }
+    if (u1 < 0) { st = empty(name, "no pixel is left after hand segmentation"); goto out; }
+
+    if (!p->keep_all) {
+        /* 2. (no mask) the largest connected component */
+        if (!f->mask) {
+            st = largest_component(seg, w, u0, u1, v0, v1);
+            if (st != HS_OK) goto out;
+        }
+        /* 3. flying pixels: keep receives the survivors (inside the box) */
+        for (int v = v0; v <= v1; v++)
+            for (int u = u0; u <= u1; u++) {
+                size_t i = (size_t)v * w + u;
+                keep[i] = 0;
+                if (!seg[i]) continue;
+                double zz = D[i] * scale, tau = hs__pp_jump_threshold(zz, fpix, scale);
+                int cont = 0;
+                for (int dv = -1; dv <= 1; dv++)
+                    for (int du = -1; du <= 1; du++) {
+                        int uu = u + du, vv = v + dv;
+                        if ((!du && !dv) || uu < 0 || vv < 0 || uu >= w || vv >= h) continue;
+                        unsigned dn = D[(size_t)vv * w + uu];
+                        if (VALID(dn) && fabs(dn * scale - zz) <= tau) cont++;
+                    }
+                keep[i] = cont >= 3;
+            }
+        /* 4. outliers: seg receives the result */
+        for (int v = v0; v <= v1; v++)
+            for (int u = u0; u <= u1; u++) {
+                size_t i = (size_t)v * w + u;
+                seg[i] = 0;
+                if (!keep[i]) continue;
+                double zz = D[i] * scale, tau2 = 2 * hs__pp_jump_threshold(zz, fpix, scale);
+                int cnt = 0;
+                for (int vv = v - 2 < v0 ? v0 : v - 2; vv <= v + 2 && vv <= v1; vv++)
+                    for (int uu = u - 2 < u0 ? u0 : u - 2; uu <= u + 2 && uu <= u1; uu++) {
+                        size_t j = (size_t)vv * w + uu;
+                        if (j != i && keep[j] && fabs(D[j] * scale - zz) <= tau2) cnt++;
+                    }
+                seg[i] = cnt >= MIN_NEIGHBOURS;
+            }
+    }
+
+    /* candidates, in row-major order */
+    size_t nc = 0;
+    for (int v = v0; v <= v1; v++)
+        for (int u = u0; u <= u1; u++) nc += seg[(size_t)v * w + u] != 0;
+    if (nc == 0) {
+        st = empty(name, "no point is left after flying-pixel and outlier removal");
+        goto out;
+    }
+    cand = hs__alloc(nc, sizeof(size_t), "candidates");
+    cp = hs__alloc(nc, 3 * sizeof(double), "candidates");
+    if (!cand || !cp) { st = HS_ERR_NO_MEMORY; goto out; }
+    nc = 0;
+    for (int v = v0; v <= v1; v++)
+        for (int u = u0; u <= u1; u++) {
+            size_t i = (size_t)v * w + u;
+            if (!seg[i]) continue;
+            double zz = D[i] * scale;
+            cand[nc] = i;
+            cp[3 * nc] = ax[u] * zz;
+            cp[3 * nc + 1] = ay[v] * zz;
+            cp[3 * nc + 2] = zz;
+            nc++;
+        }
+
+    /* 5. subsample */
+    size_t m = p->keep_all ? nc : (size_t)p->max_points;
+    size_t ns = 0;
+    sel = hs__alloc(nc < m ? nc : m, sizeof(size_t), "subsample");
+    if (!sel) { st = HS_ERR_NO_MEMORY; goto out; }
+    st = hs__pp_subsample(cp, nc, m, sel, &ns);
+    if (st != HS_OK) goto out;
+
+    out->xyz = hs__alloc(ns, 3 * sizeof(double), "scan points");
+    out->nrm = hs__alloc(ns, 3 * sizeof(double), "scan normals");
+    if (!out->xyz || !out->nrm) { st = HS_ERR_NO_MEMORY; goto out; }
+    out->n = ns;
+
+    /* 6. normals */
+    for (size_t k = 0; k < ns; k++) {
+        size_t ci = sel[k], i = cand[ci];
+        const double *P = &cp[3 * ci];
+        memcpy(&out->xyz[3 * k], P, 3 * sizeof(double));
+        int u = (int)(i % (size_t)w), v = (int)(i / (size_t)w);
+        double zz = D[i] * scale, tau = hs__pp_jump_threshold(zz, fpix, scale);
+        pca_acc acc;
+        memset(&acc, 0, sizeof acc);
+        for (int dv = -2; dv <= 2; dv++) {
+            int vv = v + dv;
+            if (vv < 0 || vv >= h) continue;
+            for (int du = -2; du <= 2; du++) {
+                int uu = u + du;
+                if (uu < 0 || uu >= w) continue;
+                unsigned dn = D[(size_t)vv * w + uu];
+                if (!VALID(dn)) continue;
+                double zn = dn * scale;
+                int dist = abs(du) > abs(dv) ? abs(du) : abs(dv);
+                if (fabs(zn - zz) > tau * (dist ? dist : 1)) continue;
+                double q[3] = {ax[uu] * zn - P[0], ay[vv] * zn - P[1], zn - P[2]};
+                pca_add(&acc, q);
+            }
+        }
+        pca_normal(&acc, P, &out->nrm[3 * k]);
+    }
+#undef VALID
+out:
+    free(seg); free(keep); free(ax); free(ay);
+    free(cand); free(sel); free(cp);
+    if (st != HS_OK) hs__cloud_free(out);
+    return st;
+}
+
+#undef hs__pp_subsample
+#undef hs__preprocess_depth
+#undef hs__pp_jump_threshold
 
 /* ---- tests ------------------------------------------------------------------- */
 
@@ -410,6 +932,205 @@ static void test_subsample_count_determinism(void) {
     CHECK_OK(hs__pp_subsample(P, 10, 3, sel, &cnt));
     CHECK(cnt == 1);
     free(A); free(B); free(img);
+}
+
+/* ---- optimized preprocessing == reference ------------------------------------ */
+
+static unsigned long long g_rs = 12345;
+static double urand(void) {
+    g_rs ^= g_rs << 13; g_rs ^= g_rs >> 7; g_rs ^= g_rs << 17;
+    return (double)(g_rs >> 11) * (1.0 / 9007199254740992.0);
+}
+
+/* Both implementations on one frame: same status, counts, bytes. */
+static void check_same_depth(const hs__depth_frame *f, const hs_scan_options *o, const char *what) {
+    hs__pp_params pp;
+    CHECK_OK(hs__pp_params_from_options(o, &pp));
+    hs__cloud a, b;
+    size_t ra = 0, rb = 0;
+    hs_status sa = hs__preprocess_depth(f, &pp, "x.png", &a, &ra);
+    char ma[512];
+    snprintf(ma, sizeof ma, "%s", hs_last_error());
+    hs_status sb = ref_preprocess_depth(f, &pp, "x.png", &b, &rb);
+    CHECKF(sa == sb, "%s: status %d, reference %d", what, (int)sa, (int)sb);
+    if (sa != HS_OK || sb != HS_OK) {
+        CHECKF(strcmp(ma, hs_last_error()) == 0, "%s: message \"%s\", reference \"%s\"", what, ma, hs_last_error());
+        if (sa == HS_OK) hs__cloud_free(&a);
+        if (sb == HS_OK) hs__cloud_free(&b);
+        return;
+    }
+    CHECKF(ra == rb, "%s: raw %zu, reference %zu", what, ra, rb);
+    CHECKF(a.n == b.n, "%s: %zu points, reference %zu", what, a.n, b.n);
+    if (a.n == b.n) {
+        CHECKF(memcmp(a.xyz, b.xyz, a.n * 3 * sizeof(double)) == 0, "%s: points differ", what);
+        CHECKF(memcmp(a.nrm, b.nrm, a.n * 3 * sizeof(double)) == 0, "%s: normals differ", what);
+    }
+    hs__cloud_free(&a);
+    hs__cloud_free(&b);
+}
+
+/* A noisy blob hand (spheres) before a wall, holes and flying pixels;
+ * (ox, oy) shifts it in the image (to touch the border). scale: depth_scale. */
+static uint16_t *blob_image(int w, int h, double fx, double cx, double cy, double ox, double oy, double scale,
+                            double noise, double holes) {
+    uint16_t *img = malloc(sizeof(uint16_t) * w * h);
+    double balls[16][4] = {{ox, oy + 0.02, 0.52, 0.045}};
+    int nb = 1;
+    for (int f = 0; f < 5; f++)
+        for (int k = 0; k < 3; k++) {
+            double ang = -0.6 + 0.3 * f;
+            balls[nb][0] = ox + sin(ang) * (0.06 + 0.025 * k);
+            balls[nb][1] = oy - cos(ang) * (0.06 + 0.025 * k) + 0.02;
+            balls[nb][2] = 0.5;
+            balls[nb][3] = 0.011;
+            nb++;
+        }
+    for (int v = 0; v < h; v++)
+        for (int u = 0; u < w; u++) {
+            double dx = (u - cx) / fx, dy = (v - cy) / fx, best = 1.2;
+            for (int b = 0; b < nb; b++) {
+                double a = dx * dx + dy * dy + 1, bb = -2 * (dx * balls[b][0] + dy * balls[b][1] + balls[b][2]);
+                double c = balls[b][0] * balls[b][0] + balls[b][1] * balls[b][1] + balls[b][2] * balls[b][2] -
+                           balls[b][3] * balls[b][3];
+                double disc = bb * bb - 4 * a * c;
+                if (disc >= 0) {
+                    double t = (-bb - sqrt(disc)) / (2 * a);
+                    if (t > 0 && t < best) best = t;
+                }
+            }
+            double z = best + noise * (urand() + urand() - 1);
+            if (urand() < 0.01) z = 0.5 + 0.7 * urand(); /* flying */
+            double q = z / scale;
+            img[v * w + u] = urand() < holes ? 0 : (uint16_t)(q > 65535 ? 65535 : lround(q));
+        }
+    return img;
+}
+
+static void test_preprocess_matches_reference(void) {
+    const int w = 320, h = 240;
+    const double fx = 240, cx = 159.5, cy = 119.5;
+    double kp[75] = {0};
+    int32_t present[25] = {0};
+    double kpv[6][3] = {{0, 0.08, 0.5}, {-0.07, -0.02, 0.5}, {-0.03, -0.09, 0.5}, {0, -0.1, 0.5},
+                        {0.03, -0.09, 0.5}, {0.06, -0.06, 0.5}};
+    int kj[6] = {0, 4, 9, 14, 19, 24};
+    const int maxp[5] = {0, 37, 300, 6000, 1000000};
+    struct { double ox, oy, scale, noise, holes; } cases[5] = {
+        {0, 0, 0.001, 0.0015, 0.02},   /* centred */
+        {-0.19, 0, 0.001, 0.0015, 0.02}, /* touching the left border */
+        {0.2, 0.15, 0.001, 0.004, 0.1},  /* corner, noisier, more holes */
+        {0, 0, 0.0001, 0.0015, 0.02},  /* 0.1 mm units: wide integer thresholds */
+        {0, 0, 0.004, 0.0015, 0.0},    /* coarse units */
+    };
+    uint8_t *mask = malloc((size_t)w * h);
+    for (int c = 0; c < 5; c++) {
+        uint16_t *img = blob_image(w, h, fx, cx, cy, cases[c].ox, cases[c].oy, cases[c].scale, cases[c].noise,
+                                   cases[c].holes);
+        for (int i = 0; i < 6; i++) {
+            kp[3 * kj[i]] = kpv[i][0] + cases[c].ox;
+            kp[3 * kj[i] + 1] = kpv[i][1] + cases[c].oy;
+            kp[3 * kj[i] + 2] = kpv[i][2];
+            present[kj[i]] = 1;
+        }
+        for (int i = 0; i < w * h; i++) mask[i] = img[i] && img[i] * cases[c].scale < 0.8 ? 255 : 0;
+        for (int mode = 0; mode < 4; mode++) { /* keypoints, none, mask, keep_all */
+            hs__depth_frame f = {w, h, img, mode == 2 ? mask : NULL, fx, fx * 1.01, cx, cy, cases[c].scale,
+                                 mode == 0 || mode == 3 ? kp : NULL, present};
+            for (int k = 0; k < 5; k++) {
+                if (mode == 3 && k) break;
+                hs_scan_options o = opts(mode == 3, maxp[k]);
+                if (c == 2 && k == 0) { o.radius = 0.08; o.band = 0.03; } /* tight segmentation */
+                if (c == 4 && k == 2) { o.depth_min = 0.45; o.depth_max = 0.9; }
+                char what[96];
+                snprintf(what, sizeof what, "case %d mode %d max_points %d", c, mode, maxp[k]);
+                check_same_depth(&f, &o, what);
+            }
+        }
+        free(img);
+    }
+    /* empty frames: the same error */
+    uint16_t *img = calloc((size_t)w * h, sizeof(uint16_t));
+    hs__depth_frame f = {w, h, img, NULL, fx, fx, cx, cy, 0.001, kp, present};
+    hs_scan_options o = opts(0, 0);
+    check_same_depth(&f, &o, "all zero");
+    for (int i = 0; i < w * h; i++) img[i] = 3000;
+    check_same_depth(&f, &o, "out of range");
+    for (int i = 0; i < w * h; i++) img[i] = 1500;
+    check_same_depth(&f, &o, "no pixel near the keypoints");
+    for (int i = 0; i < w * h; i++) img[i] = (i * 7919) % 5 ? 0 : 500; /* isolated pixels */
+    f.keypoints = NULL;
+    check_same_depth(&f, &o, "only flying pixels");
+    free(img);
+    free(mask);
+}
+
+/* hs__pp_subsample == the plain voxel + O(m n) farthest-point reference on
+ * clouds with clusters, duplicates, exact ties (a regular grid) and lines. */
+static void test_subsample_matches_reference(void) {
+    const size_t ns[6] = {1200, 5000, 20000, 3000, 4000, 999};
+    const size_t ms[5] = {1, 10, 500, 1000, 7000};
+    for (int c = 0; c < 6; c++) {
+        size_t n = ns[c];
+        double *P = malloc(sizeof(double) * 3 * n);
+        for (size_t i = 0; i < n; i++) {
+            double *p = &P[3 * i];
+            if (c == 3) { /* regular grid: many equal distances */
+                p[0] = 0.001 * (double)(i % 60); p[1] = 0.001 * (double)(i / 60); p[2] = 0.5;
+            } else if (c == 4) { /* duplicates and a line */
+                size_t j = i % 700;
+                p[0] = 0.0003 * (double)j; p[1] = j % 3 ? 0.01 : 0.0; p[2] = 0.6;
+            } else { /* a curved patch with a dense cluster */
+                double a = urand(), b = urand();
+                if (urand() < 0.3) { a *= 0.1; b *= 0.1; }
+                p[0] = 0.15 * a; p[1] = 0.12 * b; p[2] = 0.5 + 0.05 * sin(6 * a) * cos(5 * b);
+            }
+        }
+        for (int k = 0; k < 5; k++) {
+            size_t m = ms[k], cap = n < m ? n : m;
+            size_t *s1 = malloc(sizeof(size_t) * cap), *s2 = malloc(sizeof(size_t) * cap), c1 = 0, c2 = 0;
+            CHECK_OK(hs__pp_subsample(P, n, m, s1, &c1));
+            CHECK_OK(ref_pp_subsample(P, n, m, s2, &c2));
+            CHECKF(c1 == c2, "cloud %d m %zu: %zu points, reference %zu", c, m, c1, c2);
+            if (c1 == c2) CHECKF(memcmp(s1, s2, c1 * sizeof(size_t)) == 0, "cloud %d m %zu: selection differs", c, m);
+            free(s1); free(s2);
+        }
+        free(P);
+    }
+}
+
+/* A frame of the synthetic generator, through both implementations. */
+static void test_synth_frame_matches_reference(void) {
+    char folder[600];
+    snprintf(folder, sizeof folder, "%s/synth_ref", g_dir);
+    hs_synth_options so;
+    memset(&so, 0, sizeof so);
+    so.size = sizeof so;
+    so.subjects = 1;
+    so.frames_per_subject = 2;
+    CHECK_OK(hs_synth_dataset(folder, &so, NULL, NULL));
+    for (int fi = 0; fi < 2; fi++) {
+        char jp[700], pp[700];
+        snprintf(jp, sizeof jp, "%s/subject_000/frame_%02d.json", folder, fi);
+        snprintf(pp, sizeof pp, "%s/subject_000/frame_%02d.png", folder, fi);
+        unsigned char *js = NULL, *pb = NULL;
+        size_t jn = 0, pn = 0;
+        CHECK_OK(hs__read_file(jp, 1 << 26, &js, &jn));
+        CHECK_OK(hs__read_file(pp, 1 << 28, &pb, &pn));
+        hs__scan_meta meta;
+        memset(&meta, 0, sizeof meta);
+        CHECK_OK(hs__scan_parse_json_memory((const char *)js, jn, "frame.json", &meta));
+        uint16_t *img = NULL;
+        int w = 0, h = 0;
+        CHECK_OK(hs__png_decode_depth(pb, pn, "frame.png", meta.width, meta.height, &img, &w, &h));
+        hs__depth_frame f = {w, h, img, NULL, meta.fx, meta.fy, meta.cx, meta.cy, meta.depth_scale,
+                             meta.has_keypoints ? meta.keypoints : NULL, meta.kp_present};
+        hs_scan_options o = opts(0, 0);
+        check_same_depth(&f, &o, "synthetic frame");
+        f.keypoints = NULL;
+        check_same_depth(&f, &o, "synthetic frame, no keypoints");
+        hs__scan_meta_free(&meta);
+        free(img); free(js); free(pb);
+    }
 }
 
 /* ---- PLY ------------------------------------------------------------------------ */
@@ -988,6 +1709,9 @@ int main(void) {
     RUN(test_keypoint_segmentation);
     RUN(test_flying_pixels);
     RUN(test_subsample_count_determinism);
+    RUN(test_subsample_matches_reference);
+    RUN(test_preprocess_matches_reference);
+    RUN(test_synth_frame_matches_reference);
     RUN(test_ply_ascii_round_trip);
     RUN(test_ply_binary_round_trip);
     RUN(test_ply_malformed);
