@@ -6,7 +6,7 @@
  *   build/bench_learn [--data DIR] [--subjects 20] [--frames 5] [--points 1000]
  *                     [--components 6] [--method joint|pca|template|all]
  *                     [--test-subjects 5] [--test-frames 2] [--rounds R] [--iterations I]
- *                     [--clean] [--full] [--no-forearm] [--fixed-weights] [--smoothness X]
+ *                     [--clean] [--full] [--no-forearm] [--learn-weights] [--smoothness X]
  * Data is synthesized into DIR/train_* and DIR/test_* if not there yet.
  */
 #include "bench_util.h"
@@ -109,7 +109,7 @@ static void evaluate(const hs_model *model, const hs_model *tmpl, const hs_datas
 
 int main(int argc, char **argv) {
     const char *data = "/tmp/hs_bench_data", *method = "all";
-    int S = 20, F = 5, N = 1000, K = 6, TS = 5, TF = 2, rounds = 0, iters = 0, clean = 0, full = 0, nofa = 0, fixedw = 0;
+    int S = 20, F = 5, N = 1000, K = 6, TS = 5, TF = 2, rounds = 0, iters = 0, clean = 0, full = 0, nofa = 0, learnw = 0;
     double smooth = 0;
     for (int i = 1; i < argc; i++) {
         if (!strcmp(argv[i], "--data") && i + 1 < argc) data = argv[++i];
@@ -125,7 +125,7 @@ int main(int argc, char **argv) {
         else if (!strcmp(argv[i], "--clean")) clean = 1;
         else if (!strcmp(argv[i], "--full")) full = 1;
         else if (!strcmp(argv[i], "--no-forearm")) nofa = 1;
-        else if (!strcmp(argv[i], "--fixed-weights")) fixedw = 1;
+        else if (!strcmp(argv[i], "--learn-weights")) learnw = 1;
         else if (!strcmp(argv[i], "--smoothness") && i + 1 < argc) smooth = atof(argv[++i]);
         else { fprintf(stderr, "unknown argument %s\n", argv[i]); return 2; }
     }
@@ -161,7 +161,7 @@ int main(int argc, char **argv) {
         o.method = mth == 0 ? HS_LEARN_TEMPLATE : mth == 1 ? HS_LEARN_PCA : HS_LEARN_JOINT;
         o.rounds = rounds;
         o.iterations = iters;
-        o.fixed_weights = fixedw;
+        o.learn_weights = learnw;
         o.smoothness = smooth;
         hs__run run = {progress, NULL, bench_now(), 0, 1, 2};
         hs_model *model = NULL;

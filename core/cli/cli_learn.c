@@ -13,7 +13,7 @@ static void help(FILE *f) {
     fprintf(f,
             "usage: handshape learn DATASET --out MODEL.hsm [--components K] [--method joint|pca|template]\n"
             "                       [--points N] [--iterations I] [--rounds R] [--robust-scale M]\n"
-            "                       [--fixed-weights] [--threads T]\n\n"
+            "                       [--learn-weights] [--smoothness X] [--threads T]\n\n"
             "Learns a hand shape model from DATASET (one sub-folder per subject, each with\n"
             "depth frames NAME.json + NAME.png, or PLY point clouds) and writes it to MODEL.hsm.\n"
             "  --components K    shape components including the mean (default 6)\n"
@@ -23,7 +23,8 @@ static void help(FILE *f) {
             "  --iterations I    solver iterations per round (default 10)\n"
             "  --rounds R        rounds of the joint fit, re-anchoring between (default 3)\n"
             "  --robust-scale M  scale of the robust kernel, metres (default 0.005)\n"
-            "  --fixed-weights   keep the template's skinning weights\n"
+            "  --learn-weights   learn the skinning weights too (default: the template's)\n"
+            "  --smoothness X    scale of the shape regularizers (default 1)\n"
             "  --threads T       worker threads (default 2)\n");
 }
 
@@ -65,7 +66,8 @@ int cli_learn(int argc, char **argv) {
         else if (!strcmp(a, "--rounds") && v) { o.rounds = atoi(v); i++; }
         else if (!strcmp(a, "--robust-scale") && v) { o.robust_scale = atof(v); i++; }
         else if (!strcmp(a, "--threads") && v) { o.threads = atoi(v); i++; }
-        else if (!strcmp(a, "--fixed-weights")) o.fixed_weights = 1;
+        else if (!strcmp(a, "--learn-weights")) o.learn_weights = 1;
+        else if (!strcmp(a, "--smoothness") && v) { o.smoothness = atof(v); i++; }
         else if (!strcmp(a, "--method") && v) {
             i++;
             if (!strcmp(v, "joint")) o.method = HS_LEARN_JOINT;

@@ -358,7 +358,7 @@ typedef struct hs_export_options {
  * (level outside [-1, 4], animation / morph_targets not 0 or 1, an unknown
  * format), HS_ERR_IO (the folder does not exist or is not writable, `path`
  * is a folder: names the path and the system's reason), HS_ERR_NO_MEMORY.
- * About 15 ms at level 2 for a 1000-vertex model. Safe to call concurrently
+ * About 25 ms at level 2 for the 1035-vertex template (fsync included). Safe to call concurrently
  * on the same const model (different paths). */
 HS_API hs_status hs_export_hand(const hs_model *model, const double *beta, size_t beta_count,
                                 const hs_export_options *opt, const char *path);
@@ -717,7 +717,8 @@ typedef struct hs_learn_options {
     int iterations;      /* Levenberg-Marquardt iterations per round (0: 10) */
     int rounds;          /* rounds of the joint stage, correspondences re-anchored between (0: 3) */
     double robust_scale; /* metres: scale of the Cauchy kernel on point distances (0: 0.005) */
-    int fixed_weights;   /* 1: keep the template's skinning weights (0: learn them) */
+    int learn_weights;   /* 1: learn the skinning weights too (0: keep the template's; on the
+                            synthetic benchmark learning them generalized worse, docs/learning.md) */
     double smoothness;   /* multiplies the weights of the shape regularizers (0: 1) */
     int threads;         /* worker threads (0: 2) */
 } hs_learn_options;

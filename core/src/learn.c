@@ -283,7 +283,7 @@ hs_status hs__learn_frames(const hs_model *tmpl, const hs__frames *d, const hs_l
         memcpy(lp.face, face, sizeof(int32_t) * d->N);
         memcpy(lp.ab, ab, sizeof(double) * 2 * d->N);
         unsigned fr = HS__FREE_THETA | HS__FREE_BETA | HS__FREE_BASIS | HS__FREE_JOINTS | HS__FREE_CORR;
-        if (!o.fixed_weights) fr |= HS__FREE_WEIGHTS;
+        if (o.learn_weights) fr |= HS__FREE_WEIGHTS;
         st = hs__lp_stage(&lp, fr, o.rounds, o.iterations, "joint fit", run);
         if (st == HS_OK) {
             if (rep) hs__lp_point_errors(&lp, &rep->train_error, &rep->train_median, &rep->train_p95);

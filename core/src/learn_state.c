@@ -16,17 +16,19 @@ void hs__lp_default_weights(hs__lp *lp) {
      * 1 mm of one data point's residual. */
     lp->w_data = 1000.0;
     lp->robust_scale = 0.005;   /* Cauchy kernel at 5 mm: forearm and flying points barely pull */
-    lp->w_lap = 1000.0 * 3.0;   /* the mean keeps the template's local shape */
+    /* shape regularizers: tuned on the synthetic benchmark (10 subjects x
+     * 3 frames, held-out subjects): 10x weaker or 3x stronger generalized worse */
+    lp->w_lap = 1000.0 * 30.0;  /* the mean keeps the template's local shape */
     lp->w_abs = 1000.0 * 0.05;  /* ... and, weakly, its place (fixes the gauge) */
-    lp->w_smooth = 1000.0 * 3.0; /* shape modes are smooth on the mesh */
+    lp->w_smooth = 1000.0 * 30.0; /* shape modes are smooth on the mesh */
     lp->w_bone = 1000.0 * 2.0;  /* joints follow the mesh around them */
     lp->w_beta = 3.0;           /* beta ~ N(0, 1) per mode */
     lp->w_center = 3.0;         /* the mean is the mean: sum over subjects of beta ~ 0 */
     lp->w_limit = 1000.0 * 0.3; /* 0.1 rad past a limit costs 30 mm */
     lp->w_pose = 3.0;           /* a weak prior towards mid-range */
     lp->w_wsum = 1000.0 * 0.1;
-    lp->w_wsmooth = 1000.0 * 0.02;
-    lp->w_wtmpl = 1000.0 * 0.01;
+    lp->w_wsmooth = 1000.0 * 0.2; /* weights change slowly over the skin */
+    lp->w_wtmpl = 1000.0 * 0.1;   /* and stay near the template's: a 0.1 change costs 10 mm */
 }
 
 void hs__lp_free_state(hs__lp *lp) {

@@ -1,8 +1,10 @@
+#define _DEFAULT_SOURCE /* mkdtemp */
 /*
  * test_learn.c — the learning energy's data-term Jacobians against finite
  * differences, and a tiny end-to-end learning run whose model must explain
  * held-out subjects better than the template.
  */
+#include "evaluate.h"
 #include "learn.h"
 #include "pose.h"
 #include "test_models.h"
@@ -150,8 +152,131 @@ static void test_fit_template_frames(void) {
     hs_model_destroy(m);
 }
 
+static char tmp_root[256];
+
+static void rm_rf(const char *path) {
+    DIR *d = opendir(path);
+    if (d) {
+        struct dirent *e;
+        while ((e = readdir(d))) {
+            if (!strcmp(e->d_name, ".") || !strcmp(e->d_name, "..")) continue;
+            char p[1024];
+            snprintf(p, sizeof p, "%s/%s", path, e->d_name);
+            rm_rf(p);
+        }
+        closedir(d);
+        rmdir(path);
+    } else {
+        unlink(path);
+    }
+}
+
+static double true_surface_error(const hs_model *model, const hs_model *tmpl, const char *dataset) {
+    hs_dataset *ds = NULL;
+    CHECK_OK(hs_dataset_open(dataset, &ds));
+    if (!ds) return NAN;
+    hs_surface *surf = NULL;
+    CHECK_OK(hs_surface_create(model, &surf));
+    double sum = 0;
+    size_t cnt = 0;
+    for (int s = 0; s < hs_dataset_num_subjects(ds); s++) {
+        hs__frames d;
+        CHECK_OK(hs__frames_alloc(&d, 1, model->ndof));
+        d.S = 1;
+        CHECK_OK(hs__frames_add_file(&d, tmpl, hs_dataset_frame_path(ds, s, 0), 0, 300));
+        hs__run run = {NULL, NULL, hs__now(), 0, 1, 2};
+        hs__fit_result res = {0};
+        CHECK_OK(hs__fit_frames(model, &d, &run, 8, &res));
+        hs__cloud gt;
+        CHECK_OK(hs__true_surface_points(hs_dataset_frame_path(ds, s, 0), &gt));
+        double *e = malloc(sizeof(double) * gt.n);
+        CHECK_OK(hs__surface_distances(surf, res.P, 3 * (size_t)model->nv, gt.xyz, gt.n, e));
+        for (size_t i = 0; i < gt.n; i++) sum += e[i];
+        cnt += gt.n;
+        free(e);
+        hs__cloud_free(&gt);
+        hs__fit_result_free(&res);
+        hs__frames_free(&d);
+    }
+    hs_surface_destroy(surf);
+    hs_dataset_destroy(ds);
+    return sum / (double)cnt;
+}
+
+/* Learn a tiny problem end to end (synthetic subjects, complete clean
+ * scans), then personalize held-out subjects: the learned model must fit
+ * their true surfaces better than the template with a global scale. The
+ * model also survives save -> load -> save byte for byte. */
+static void test_learn_end_to_end(void) {
+    snprintf(tmp_root, sizeof tmp_root, "/tmp/hs_test_learn_XXXXXX");
+    if (!mkdtemp(tmp_root)) { CHECK(0); return; }
+    char train[300], test[300];
+    snprintf(train, sizeof train, "%s/train", tmp_root);
+    snprintf(test, sizeof test, "%s/test", tmp_root);
+    hs_synth_options o;
+    memset(&o, 0, sizeof o);
+    o.size = sizeof o;
+    o.seed = 5;
+    o.subjects = 8;
+    o.frames_per_subject = 2;
+    o.clean = 1;
+    o.full_visibility = 1;
+    o.full_points = 3000;
+    CHECK_OK(hs_synth_dataset(train, &o, NULL, NULL));
+    o.subjects = 3;
+    o.frames_per_subject = 1;
+    o.first_subject = 1000;
+    CHECK_OK(hs_synth_dataset(test, &o, NULL, NULL));
+    hs_model *tmpl = NULL;
+    CHECK_OK(hs_model_create_template(&tmpl));
+    hs_dataset *ds = NULL;
+    CHECK_OK(hs_dataset_open(train, &ds));
+    hs__frames d;
+    CHECK_OK(hs__frames_load_dataset(ds, tmpl, 200, NULL, NULL, hs__now(), &d));
+    hs_learn_options lo;
+    memset(&lo, 0, sizeof lo);
+    lo.size = sizeof lo;
+    lo.components = 3;
+    lo.rounds = 2;
+    lo.iterations = 6;
+    hs__run run = {NULL, NULL, hs__now(), 0, 1, 2};
+    hs_model *learned = NULL, *base = NULL;
+    hs__learn_report rep;
+    CHECK_OK(hs__learn_frames(tmpl, &d, &lo, &run, &learned, &rep));
+    lo.method = HS_LEARN_TEMPLATE;
+    CHECK_OK(hs__learn_frames(tmpl, &d, &lo, &run, &base, NULL));
+    if (learned && base) {
+        double e_learned = true_surface_error(learned, tmpl, test), e_base = true_surface_error(base, tmpl, test);
+        fprintf(stderr, "  training points: %.3f mm on the template, %.3f mm on the learned model\n",
+                1e3 * rep.template_error, 1e3 * rep.train_error);
+        fprintf(stderr, "  held-out true surface to fit: learned %.3f mm, template + scale %.3f mm\n", 1e3 * e_learned,
+                1e3 * e_base);
+        CHECK(rep.train_error < rep.template_error);
+        CHECKF(e_learned < e_base, "learned %.3f mm is not better than the template's %.3f mm", 1e3 * e_learned,
+               1e3 * e_base);
+        /* save -> load -> save is byte-identical */
+        size_t n1 = 0, n2 = 0;
+        hs_model_save_memory(learned, NULL, 0, &n1);
+        unsigned char *b1 = malloc(n1), *b2 = malloc(n1);
+        CHECK_OK(hs_model_save_memory(learned, b1, n1, &n1));
+        hs_model *back = NULL;
+        CHECK_OK(hs_model_load_memory(b1, n1, &back));
+        CHECK_OK(hs_model_save_memory(back, b2, n1, &n2));
+        CHECK(n1 == n2 && memcmp(b1, b2, n1) == 0);
+        hs_model_destroy(back);
+        free(b1); free(b2);
+    }
+    hs_model_destroy(learned);
+    hs_model_destroy(base);
+    hs__frames_free(&d);
+    hs_dataset_destroy(ds);
+    hs_model_destroy(tmpl);
+    rm_rf(tmp_root);
+}
+
 int main(void) {
     RUN(test_data_jacobians);
     RUN(test_fit_template_frames);
+    RUN(test_learn_end_to_end);
     return test_summary();
 }
