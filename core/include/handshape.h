@@ -585,9 +585,11 @@ HS_API hs_status hs_synth_dataset(const char *folder, const hs_synth_options *op
  * Preprocessing, in this order (hs_scan_options tunes it):
  *  1. back-projection of every pixel with depth in [depth_min, depth_max];
  *  2. segmentation: the mask if there is one; otherwise the depth range and,
- *     with keypoints, depth within [min keypoint z - band, max + band] and
- *     distance <= radius from the keypoints' centroid, then the largest
- *     4-connected component of the image grid;
+ *     with keypoints, depth within [min keypoint z - band, max + band],
+ *     distance <= radius from the keypoints' centroid, and at most 2.5 cm
+ *     behind the wrist (the plane through the wrist keypoint whose normal
+ *     points to the other keypoints' centroid: the forearm is cut off), then
+ *     the largest 4-connected component of the image grid;
  *  3. flying-pixel removal: a pixel with fewer than 3 of its 8 neighbours
  *     continuous with it (|dz| <= 3 z/f + 2 depth_scale + 2 mm) is dropped;
  *  4. outlier removal: a point with fewer than 4 neighbours within about

@@ -556,6 +556,26 @@ static void table_range(const double *ax, int n, double lo, double hi, int *a, i
     *b = j;
 }
 
+/* The wrist plane: with the wrist keypoint and others, points farther than
+ * HS__WRIST_CUT behind the wrist (against the direction from the wrist to
+ * the other keypoints' centroid, which runs into the hand) are forearm, not
+ * hand: the model ends a little past the wrist. Returns 0 if there is no
+ * wrist keypoint (no cut). */
+#define HS__WRIST_CUT 0.025
+static int wrist_plane(const double *kp, const int32_t *present, double *wrist, double *dir) {
+    if (!present[0]) return 0;
+    double c[3] = {0, 0, 0};
+    int n = 0;
+    for (int j = 1; j < HS_NUM_JOINTS; j++)
+        if (present[j]) { hs__v3_add(c, &kp[3 * j], c); n++; }
+    if (n == 0) return 0;
+    for (int k = 0; k < 3; k++) { wrist[k] = kp[k]; dir[k] = c[k] / n - kp[k]; }
+    double len = hs__v3_norm(dir);
+    if (!(len > 1e-6)) return 0;
+    for (int k = 0; k < 3; k++) dir[k] /= len;
+    return 1;
+}
+
 hs_status hs__preprocess_depth(const hs__depth_frame *f, const hs__pp_params *p, const char *name,
                                hs__cloud *out, size_t *num_raw) {
     memset(out, 0, sizeof *out);
@@ -588,8 +608,9 @@ hs_status hs__preprocess_depth(const hs__depth_frame *f, const hs__pp_params *p,
 #define VALID(d) ((unsigned)(d) >= dlo && (unsigned)(d) <= dhi)
     const int use_kp = f->keypoints && !f->mask && !p->keep_all;
     const int use_mask = f->mask && !p->keep_all;
-    double c[3] = {0, 0, 0}, r2 = p->radius * p->radius;
+    double c[3] = {0, 0, 0}, r2 = p->radius * p->radius, wr[3] = {0, 0, 0}, wd[3] = {0, 0, 0};
     unsigned klo = 0, khi = 0;
+    const int cut = use_kp && wrist_plane(f->keypoints, f->present, wr, wd);
     if (use_kp) {
         double kzmin = DBL_MAX, kzmax = -DBL_MAX;
         int nk = 0;
@@ -664,9 +685,11 @@ hs_status hs__preprocess_depth(const hs__depth_frame *f, const hs__pp_params *p,
             if (use_kp) { /* VALID(d) && klo <= d <= khi && within the sphere */
                 s = d - qlo <= qspan;
                 if (s) {
-                    double zz = d * scale;
-                    double e0 = ax[u] * zz - c[0], e1 = ay[v] * zz - c[1], e2 = zz - c[2];
+                    double zz = d * scale, X = ax[u] * zz, Y = ay[v] * zz;
+                    double e0 = X - c[0], e1 = Y - c[1], e2 = zz - c[2];
                     s = e0 * e0 + e1 * e1 + e2 * e2 <= r2;
+                    if (s && cut)
+                        s = (X - wr[0]) * wd[0] + (Y - wr[1]) * wd[1] + (zz - wr[2]) * wd[2] >= -HS__WRIST_CUT;
                 }
             } else {
                 s = VALID(d);
@@ -941,8 +964,9 @@ hs_status hs__preprocess_cloud(const hs__cloud *in, const double *kp, const int3
     if (!P || !orig) { st = HS_ERR_NO_MEMORY; goto out; }
 
     /* 1. range; 2. segmentation by keypoints */
-    double c[3] = {0, 0, 0}, kzmin = DBL_MAX, kzmax = -DBL_MAX;
+    double c[3] = {0, 0, 0}, kzmin = DBL_MAX, kzmax = -DBL_MAX, wr[3] = {0, 0, 0}, wd[3] = {0, 0, 0};
     int use_kp = kp && !p->keep_all;
+    const int cut = use_kp && wrist_plane(kp, present, wr, wd);
     if (use_kp) {
         int nk = 0;
         for (int j = 0; j < HS_NUM_JOINTS; j++)
@@ -966,6 +990,10 @@ hs_status hs__preprocess_cloud(const hs__cloud *in, const double *kp, const int3
             double e[3];
             hs__v3_sub(x, c, e);
             if (hs__v3_dot(e, e) > p->radius * p->radius) continue;
+            if (cut) {
+                hs__v3_sub(x, wr, e);
+                if (hs__v3_dot(e, wd) < -HS__WRIST_CUT) continue;
+            }
         }
         memcpy(&P[3 * n], x, 3 * sizeof(double));
         orig[n++] = i;

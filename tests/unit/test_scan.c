@@ -503,6 +503,20 @@ static hs_status hs__preprocess_depth(const hs__depth_frame *f, const hs__pp_par
         klo = (unsigned)ceil(a);
         khi = b < 0 ? 0 : (unsigned)floor(b);
     }
+    /* wrist plane: normal from the wrist keypoint to the centroid of the others */
+    double ref_w[3] = {0, 0, 0}, ref_d[3] = {0, 0, 0};
+    int ref_cut = 0;
+    if (use_kp && f->present[0]) {
+        double cc[3] = {0, 0, 0};
+        int no = 0;
+        for (int j = 1; j < HS_NUM_JOINTS; j++)
+            if (f->present[j]) { for (int k = 0; k < 3; k++) cc[k] += f->keypoints[3 * j + k]; no++; }
+        if (no > 0) {
+            for (int k = 0; k < 3; k++) { ref_w[k] = f->keypoints[k]; ref_d[k] = cc[k] / no - f->keypoints[k]; }
+            double len = sqrt(ref_d[0] * ref_d[0] + ref_d[1] * ref_d[1] + ref_d[2] * ref_d[2]);
+            if (len > 1e-6) { ref_cut = 1; for (int k = 0; k < 3; k++) ref_d[k] /= len; }
+        }
+    }
     size_t raw = 0, inrange = 0;
     int u0 = w, u1 = -1, v0 = h, v1 = -1;
     for (int v = 0; v < h; v++) {
@@ -520,6 +534,9 @@ static hs_status hs__preprocess_depth(const hs__depth_frame *f, const hs__pp_par
                     double zz = d * scale;
                     double e0 = ax[u] * zz - c[0], e1 = ay[v] * zz - c[1], e2 = zz - c[2];
                     s = e0 * e0 + e1 * e1 + e2 * e2 <= r2;
+                    if (s && ref_cut) /* the wrist plane, written out independently */
+                        s = (ax[u] * zz - ref_w[0]) * ref_d[0] + (ay[v] * zz - ref_w[1]) * ref_d[1] +
+                                (zz - ref_w[2]) * ref_d[2] >= -0.025;
                 }
             }
             srow[u] = (uint8_t)s;
