@@ -736,6 +736,53 @@ typedef struct hs_learn_options {
 HS_API hs_status hs_learn(const hs_dataset *dataset, const hs_learn_options *options,
                           hs_progress_fn progress, void *user, hs_model **out);
 
+/* ------------------------------------------------------------------------ */
+/* Fitting a new user                                                        */
+/* ------------------------------------------------------------------------ */
+
+/* Options of hs_fit_frames. Zero-initialize, set size; 0 means the default. */
+typedef struct hs_fit_options {
+    uint32_t size;   /* sizeof(hs_fit_options) */
+    int max_points;  /* points per frame after preprocessing (0: 1000) */
+    int iterations;  /* solver iterations per round (0: 10) */
+    int threads;     /* worker threads (0: 1) */
+} hs_fit_options;
+
+/* The result of personalizing a model to one user: one beta (shape) for all
+ * frames, one theta (pose) per frame, residual statistics. */
+typedef struct hs_fit hs_fit;
+
+/* Fit `model` (its bases fixed) to num_frames scans of one user (sidecar
+ * paths, as for hs_scan_load): each frame starts from its rough
+ * initialization (keypoints by IK, or its pose), then poses, the shared
+ * beta and every correspondence are optimized with the robust energy.
+ * Left-hand frames are mirrored into the right-hand model and mirrored back
+ * in hs_fit_get_posed_mesh. progress may be NULL; non-zero cancels.
+ * About 0.1-0.3 s for 2 frames x 1000 points. */
+HS_API hs_status hs_fit_frames(const hs_model *model, const char *const *frames, size_t num_frames,
+                               const hs_fit_options *options, hs_progress_fn progress, void *user,
+                               hs_fit **out);
+HS_API void hs_fit_destroy(hs_fit *fit);
+/* Number of frames fitted (0 for NULL). */
+HS_API int hs_fit_num_frames(const hs_fit *fit);
+/* The user's shape coefficients (K values; beta[0] = 1). */
+HS_API hs_status hs_fit_get_beta(const hs_fit *fit, double *beta, size_t beta_count);
+/* Frame `frame`'s pose (num_pose_dofs values, the model's right-hand frame). */
+HS_API hs_status hs_fit_get_pose(const hs_fit *fit, int frame, double *theta, size_t theta_count);
+/* Distances of the frame's points to the fitted surface (metres): mean,
+ * median, 95th percentile, and the number of points; outputs may be NULL. */
+HS_API hs_status hs_fit_get_frame_error(const hs_fit *fit, int frame, double *mean, double *median,
+                                        double *p95, size_t *num_points);
+/* The frame's posed control mesh (3 * num_vertices doubles) in the scan's
+ * camera coordinates; *mirrored (may be NULL) is 1 for a left hand, whose
+ * triangles then wind the other way (reverse them to keep outward normals). */
+HS_API hs_status hs_fit_get_posed_mesh(const hs_fit *fit, int frame, double *vertices,
+                                       size_t vertices_count, int *mirrored);
+/* Write the fit as JSON ("handshape.fit/1": beta, pose DOF names, and per
+ * frame the scan, hand, point count, residual mean / median / p95 in mm and
+ * theta), atomically. `model` is the model that was fitted. */
+HS_API hs_status hs_fit_write_report(const hs_fit *fit, const hs_model *model, const char *path);
+
 #ifdef __cplusplus
 }
 #endif

@@ -330,8 +330,13 @@ hs_status hs__fit_frames(const hs_model *model, const hs__frames *d, hs__run *ru
         res->beta = hs__alloc((size_t)d->S * K, sizeof(double), "fitted beta");
         res->theta = hs__alloc((size_t)d->F * nd, sizeof(double), "fitted poses");
         res->P = hs__alloc((size_t)d->F * 3 * model->nv, sizeof(double), "fitted meshes");
-        if (!res->beta || !res->theta || !res->P) st = HS_ERR_NO_MEMORY;
+        res->frame_stats = hs__alloc((size_t)d->F * 3, sizeof(double), "fit statistics");
+        res->frame_points = hs__alloc((size_t)d->F, sizeof(size_t), "fit point counts");
+        if (!res->beta || !res->theta || !res->P || !res->frame_stats || !res->frame_points) st = HS_ERR_NO_MEMORY;
         else {
+            for (int f = 0; f < d->F; f++)
+                hs__lp_frame_errors(&lp, f, &res->frame_stats[3 * f], &res->frame_stats[3 * f + 1],
+                                    &res->frame_stats[3 * f + 2], &res->frame_points[f]);
             memcpy(res->beta, lp.beta, sizeof(double) * (size_t)d->S * K);
             memcpy(res->theta, lp.theta, sizeof(double) * (size_t)d->F * nd);
             for (int f = 0; f < d->F; f++)
@@ -346,7 +351,7 @@ hs_status hs__fit_frames(const hs_model *model, const hs__frames *d, hs__run *ru
 }
 
 void hs__fit_result_free(hs__fit_result *r) {
-    free(r->beta); free(r->theta); free(r->P);
+    free(r->beta); free(r->theta); free(r->P); free(r->frame_stats); free(r->frame_points);
     memset(r, 0, sizeof *r);
 }
 

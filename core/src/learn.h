@@ -24,6 +24,8 @@ typedef struct hs__fit_result {
     double *beta;             /* S*K */
     double *theta;            /* F*ndof */
     double *P;                /* F*3nv: each frame's posed control mesh */
+    double *frame_stats;      /* F*3: mean, median, 95th percentile per frame, metres */
+    size_t *frame_points;     /* F: points per frame */
 } hs__fit_result;
 
 /* Fit a model (bases fixed) to frames: beta per subject, theta per frame. */

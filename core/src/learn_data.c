@@ -12,7 +12,7 @@
 #include <string.h>
 
 void hs__frames_free(hs__frames *d) {
-    free(d->frame_subject); free(d->x); free(d->frame); free(d->theta0); free(d->frame_first);
+    free(d->frame_subject); free(d->x); free(d->frame); free(d->theta0); free(d->frame_first); free(d->mirrored);
     memset(d, 0, sizeof *d);
 }
 
@@ -40,6 +40,7 @@ static hs_status add_scan(hs__frames *d, const hs_model *tmpl, const hs_scan *sc
      * from its keypoints on the template skeleton */
     hs_scan_info info;
     HS_TRY(hs_scan_get_info(scan, &info));
+    d->mirrored[f] = (int8_t)(info.is_left != 0);
     double *th = d->theta0 + (size_t)f * nd;
     if (info.has_pose && info.num_pose_values == (size_t)nd) {
         HS_TRY(hs_scan_get_init_pose(scan, th, (size_t)nd));
@@ -61,12 +62,18 @@ hs_status hs__frames_alloc(hs__frames *d, int max_frames, int ndof) {
     d->frame_subject = hs__calloc((size_t)max_frames, sizeof(int32_t), "frame subjects");
     d->theta0 = hs__calloc((size_t)max_frames * ndof, sizeof(double), "initial poses");
     d->frame_first = hs__calloc((size_t)max_frames + 1, sizeof(size_t), "frame offsets");
-    if (!d->frame_subject || !d->theta0 || !d->frame_first) { hs__frames_free(d); return HS_ERR_NO_MEMORY; }
+    d->mirrored = hs__calloc((size_t)max_frames, 1, "frame sides");
+    d->capacity = max_frames;
+    if (!d->frame_subject || !d->theta0 || !d->frame_first || !d->mirrored) {
+        hs__frames_free(d);
+        return HS_ERR_NO_MEMORY;
+    }
     return HS_OK;
 }
 
 hs_status hs__frames_add_file(hs__frames *d, const hs_model *tmpl, const char *json_path, int subject,
                               int max_points) {
+    if (d->F >= d->capacity) return hs__error(HS_ERR_INTERNAL, "hs__frames_add_file: more frames than allocated");
     hs_scan_options o;
     memset(&o, 0, sizeof o);
     o.size = sizeof o;

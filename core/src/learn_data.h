@@ -13,12 +13,14 @@ extern "C" {
 
 typedef struct hs__frames {
     int S, F;               /* subjects, frames */
+    int capacity;           /* frames allocated */
     int32_t *frame_subject; /* F */
     size_t *frame_first;    /* F + 1: frame f's points are [frame_first[f], frame_first[f+1]) */
     size_t N;               /* points */
     double *x;              /* 3N, camera frame (left hands mirrored) */
     int32_t *frame;         /* N */
     double *theta0;         /* F * ndof: rough initial poses */
+    int8_t *mirrored;       /* F: 1 for a left-hand frame (mirrored into the right-hand model) */
 } hs__frames;
 
 hs_status hs__frames_alloc(hs__frames *d, int max_frames, int ndof);

@@ -213,17 +213,32 @@ void hs__stats(double *v, size_t n, double *mean, double *median, double *p95) {
     *p95 = v[(size_t)(0.95 * (double)(n - 1))];
 }
 
-void hs__lp_point_errors(hs__lp *lp, double *mean, double *median, double *p95) {
-    hs__lp_reanchor(lp, 2);
-    double *e = malloc(sizeof(double) * (lp->N ? lp->N : 1));
-    if (!e) { *mean = *median = *p95 = NAN; return; }
-    for (size_t n = 0; n < lp->N; n++) {
+/* Distances of points [n0, n1) to their frames' current surfaces. */
+static void distances(const hs__lp *lp, size_t n0, size_t n1, double *e) {
+    for (size_t n = n0; n < n1; n++) {
         double p[3], r[3];
         hs__surface_eval1(lp->surf, lp->cache[lp->frame[n]].P, lp->face[n], lp->ab[2 * n], lp->ab[2 * n + 1], p,
                           NULL, NULL);
         hs__v3_sub(&lp->x[3 * n], p, r);
-        e[n] = hs__v3_norm(r);
+        e[n - n0] = hs__v3_norm(r);
     }
+}
+
+void hs__lp_point_errors(hs__lp *lp, double *mean, double *median, double *p95) {
+    hs__lp_reanchor(lp, 2);
+    double *e = malloc(sizeof(double) * (lp->N ? lp->N : 1));
+    if (!e) { *mean = *median = *p95 = NAN; return; }
+    distances(lp, 0, lp->N, e);
     hs__stats(e, lp->N, mean, median, p95);
+    free(e);
+}
+
+void hs__lp_frame_errors(const hs__lp *lp, int f, double *mean, double *median, double *p95, size_t *count) {
+    size_t n0 = first_point(lp, f), n1 = first_point(lp, f + 1);
+    *count = n1 - n0;
+    double *e = malloc(sizeof(double) * (n1 > n0 ? n1 - n0 : 1));
+    if (!e) { *mean = *median = *p95 = NAN; return; }
+    distances(lp, n0, n1, e);
+    hs__stats(e, n1 - n0, mean, median, p95);
     free(e);
 }

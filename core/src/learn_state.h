@@ -50,6 +50,8 @@ hs_status hs__lp_stage(hs__lp *lp, unsigned free, int rounds, int iters, const c
 /* Mean, median and 95th percentile of the data points' distances to their
  * frames' surfaces (after re-anchoring), metres. */
 void hs__lp_point_errors(hs__lp *lp, double *mean, double *median, double *p95);
+/* The same for the points of frame f (as the correspondences stand). */
+void hs__lp_frame_errors(const hs__lp *lp, int f, double *mean, double *median, double *p95, size_t *count);
 
 /* The unknowns back in the model layout: V (K*3nv), L (K*75). */
 void hs__lp_get_basis(const hs__lp *lp, double *V, double *L);

@@ -1,0 +1,216 @@
+/*
+ * fit.c — personalizing a model to a new user from one or more frames: the
+ * public hs_fit_* API over hs__fit_frames (learn.c), and the fit report.
+ */
+#include "learn.h"
+
+#include <jansson.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+#define HS__FIT_MAGIC 0x48534654u /* "HSFT" */
+
+struct hs_fit {
+    uint32_t magic;
+    int K, ndof, nv, F;
+    hs__fit_result res;
+    int8_t *mirrored; /* F */
+    char **paths;     /* F */
+};
+
+static hs_status check_fit(const hs_fit *f, const char *fn) {
+    if (!f) return hs__error(HS_ERR_INVALID_ARGUMENT, "%s: fit is NULL", fn);
+    if (f->magic != HS__FIT_MAGIC) return hs__error(HS_ERR_INVALID_ARGUMENT, "%s: not a live hs_fit", fn);
+    return HS_OK;
+}
+
+static hs_status check_frame(const hs_fit *f, int frame, const char *fn) {
+    if (frame < 0 || frame >= f->F)
+        return hs__error(HS_ERR_OUT_OF_RANGE, "%s: frame %d is outside [0, %d]", fn, frame, f->F - 1);
+    return HS_OK;
+}
+
+void hs_fit_destroy(hs_fit *f) {
+    if (!f || f->magic != HS__FIT_MAGIC) return;
+    f->magic = 0;
+    hs__fit_result_free(&f->res);
+    if (f->paths)
+        for (int i = 0; i < f->F; i++) free(f->paths[i]);
+    free(f->paths);
+    free(f->mirrored);
+    free(f);
+}
+
+hs_status hs_fit_frames(const hs_model *model, const char *const *frames, size_t num_frames,
+                        const hs_fit_options *opt, hs_progress_fn progress, void *user, hs_fit **out) {
+    const char *fn = "hs_fit_frames";
+    HS_TRY(hs__model_check(model, fn));
+    HS_TRY(hs__check_ptr(frames, fn, "frames"));
+    HS_TRY(hs__check_ptr(out, fn, "out"));
+    if (num_frames < 1 || num_frames > 1000)
+        return hs__error(HS_ERR_OUT_OF_RANGE, "%s: num_frames = %zu is outside [1, 1000]", fn, num_frames);
+    hs_fit_options o;
+    memset(&o, 0, sizeof o);
+    if (opt) {
+        if (opt->size < sizeof(uint32_t) * 2)
+            return hs__error(HS_ERR_INVALID_ARGUMENT, "%s: options.size = %u is too small", fn, opt->size);
+        memcpy(&o, opt, opt->size < sizeof o ? opt->size : sizeof o);
+    }
+    if (o.max_points == 0) o.max_points = 1000;
+    if (o.iterations == 0) o.iterations = 10;
+    if (o.threads == 0) o.threads = 1;
+    if (o.max_points < 10 || o.max_points > 100000)
+        return hs__error(HS_ERR_OUT_OF_RANGE, "%s: max_points = %d is outside [10, 100000]", fn, o.max_points);
+    if (o.iterations < 1 || o.iterations > 1000)
+        return hs__error(HS_ERR_OUT_OF_RANGE, "%s: iterations = %d is outside [1, 1000]", fn, o.iterations);
+    if (o.threads < 1 || o.threads > 64)
+        return hs__error(HS_ERR_OUT_OF_RANGE, "%s: threads = %d is outside [1, 64]", fn, o.threads);
+    for (size_t i = 0; i < num_frames; i++)
+        if (!frames[i]) return hs__error(HS_ERR_INVALID_ARGUMENT, "%s: frames[%zu] is NULL", fn, i);
+    hs_fit *f = hs__calloc(1, sizeof *f, "fit");
+    if (!f) return HS_ERR_NO_MEMORY;
+    f->magic = HS__FIT_MAGIC;
+    f->K = model->K; f->ndof = model->ndof; f->nv = model->nv; f->F = (int)num_frames;
+    f->paths = hs__calloc(num_frames, sizeof(char *), "frame paths");
+    f->mirrored = hs__calloc(num_frames, 1, "frame sides");
+    hs__frames d;
+    hs_status st = f->paths && f->mirrored ? hs__frames_alloc(&d, (int)num_frames, model->ndof) : HS_ERR_NO_MEMORY;
+    if (st != HS_OK) { hs_fit_destroy(f); return st; }
+    d.S = 1;
+    double t0 = hs__now();
+    for (size_t i = 0; i < num_frames && st == HS_OK; i++) {
+        hs_progress p = {"loading scans", 0, 1, (int)i, (int)num_frames, 0, hs__now() - t0, frames[i]};
+        if (progress && progress(user, &p)) st = hs__error(HS_ERR_CANCELLED, "%s: cancelled while loading", fn);
+        /* the rough pose comes from IK on the model's mean skeleton */
+        if (st == HS_OK) st = hs__frames_add_file(&d, model, frames[i], 0, o.max_points);
+        size_t len = strlen(frames[i]);
+        if (st == HS_OK && !(f->paths[i] = hs__alloc(len + 1, 1, "frame path"))) st = HS_ERR_NO_MEMORY;
+        if (st == HS_OK) memcpy(f->paths[i], frames[i], len + 1);
+    }
+    if (st == HS_OK) {
+        memcpy(f->mirrored, d.mirrored, num_frames);
+        hs__run run = {progress, user, t0, 0, 2, o.threads};
+        st = hs__fit_frames(model, &d, &run, o.iterations, &f->res);
+    }
+    hs__frames_free(&d);
+    if (st != HS_OK) { hs_fit_destroy(f); return st; }
+    *out = f;
+    hs__clear_error();
+    return HS_OK;
+}
+
+int hs_fit_num_frames(const hs_fit *f) { return f && f->magic == HS__FIT_MAGIC ? f->F : 0; }
+
+hs_status hs_fit_get_beta(const hs_fit *f, double *beta, size_t count) {
+    const char *fn = "hs_fit_get_beta";
+    HS_TRY(check_fit(f, fn));
+    HS_TRY(hs__check_ptr(beta, fn, "beta"));
+    HS_TRY(hs__check_count(count, (size_t)f->K, fn, "beta"));
+    memcpy(beta, f->res.beta, sizeof(double) * (size_t)f->K);
+    hs__clear_error();
+    return HS_OK;
+}
+
+hs_status hs_fit_get_pose(const hs_fit *f, int frame, double *theta, size_t count) {
+    const char *fn = "hs_fit_get_pose";
+    HS_TRY(check_fit(f, fn));
+    HS_TRY(check_frame(f, frame, fn));
+    HS_TRY(hs__check_ptr(theta, fn, "theta"));
+    HS_TRY(hs__check_count(count, (size_t)f->ndof, fn, "theta"));
+    memcpy(theta, f->res.theta + (size_t)frame * f->ndof, sizeof(double) * (size_t)f->ndof);
+    hs__clear_error();
+    return HS_OK;
+}
+
+hs_status hs_fit_get_frame_error(const hs_fit *f, int frame, double *mean, double *median, double *p95,
+                                 size_t *num_points) {
+    const char *fn = "hs_fit_get_frame_error";
+    HS_TRY(check_fit(f, fn));
+    HS_TRY(check_frame(f, frame, fn));
+    if (mean) *mean = f->res.frame_stats[3 * frame];
+    if (median) *median = f->res.frame_stats[3 * frame + 1];
+    if (p95) *p95 = f->res.frame_stats[3 * frame + 2];
+    if (num_points) *num_points = f->res.frame_points[frame];
+    hs__clear_error();
+    return HS_OK;
+}
+
+hs_status hs_fit_get_posed_mesh(const hs_fit *f, int frame, double *vertices, size_t count, int *mirrored) {
+    const char *fn = "hs_fit_get_posed_mesh";
+    HS_TRY(check_fit(f, fn));
+    HS_TRY(check_frame(f, frame, fn));
+    HS_TRY(hs__check_ptr(vertices, fn, "vertices"));
+    HS_TRY(hs__check_count(count, 3 * (size_t)f->nv, fn, "vertices"));
+    const double *P = f->res.P + (size_t)frame * 3 * f->nv;
+    int m = f->mirrored[frame];
+    for (int i = 0; i < f->nv; i++) { /* back to the camera's frame: a left hand is un-mirrored */
+        vertices[3 * i] = m ? -P[3 * i] : P[3 * i];
+        vertices[3 * i + 1] = P[3 * i + 1];
+        vertices[3 * i + 2] = P[3 * i + 2];
+    }
+    if (mirrored) *mirrored = m;
+    hs__clear_error();
+    return HS_OK;
+}
+
+static json_t *jarray(const double *v, size_t n) {
+    json_t *a = json_array();
+    for (size_t i = 0; i < n; i++) json_array_append_new(a, json_real(v[i]));
+    return a;
+}
+
+hs_status hs_fit_write_report(const hs_fit *f, const hs_model *model, const char *path) {
+    const char *fn = "hs_fit_write_report";
+    HS_TRY(check_fit(f, fn));
+    HS_TRY(hs__model_check(model, fn));
+    HS_TRY(hs__check_ptr(path, fn, "path"));
+    if (model->K != f->K || model->ndof != f->ndof)
+        return hs__error(HS_ERR_INVALID_ARGUMENT, "%s: the model is not the one fitted (K %d vs %d)", fn, model->K, f->K);
+    json_t *root = json_object();
+    json_object_set_new(root, "format", json_string("handshape.fit/1"));
+    json_object_set_new(root, "beta", jarray(f->res.beta, (size_t)f->K));
+    json_t *names = json_array();
+    for (int d = 0; d < f->ndof; d++) json_array_append_new(names, json_string(model->dofs[d].name));
+    json_object_set_new(root, "pose_dofs", names);
+    json_t *frames = json_array();
+    for (int i = 0; i < f->F; i++) {
+        json_t *fr = json_object();
+        json_object_set_new(fr, "scan", json_string(f->paths[i]));
+        json_object_set_new(fr, "hand", json_string(f->mirrored[i] ? "left" : "right"));
+        json_object_set_new(fr, "points", json_integer((json_int_t)f->res.frame_points[i]));
+        json_t *r = json_object();
+        json_object_set_new(r, "mean_mm", json_real(1e3 * f->res.frame_stats[3 * i]));
+        json_object_set_new(r, "median_mm", json_real(1e3 * f->res.frame_stats[3 * i + 1]));
+        json_object_set_new(r, "p95_mm", json_real(1e3 * f->res.frame_stats[3 * i + 2]));
+        json_object_set_new(fr, "residual", r);
+        json_object_set_new(fr, "theta", jarray(f->res.theta + (size_t)i * f->ndof, (size_t)f->ndof));
+        json_array_append_new(frames, fr);
+    }
+    json_object_set_new(root, "frames", frames);
+    char *txt = json_dumps(root, JSON_INDENT(2) | JSON_REAL_PRECISION(9));
+    json_decref(root);
+    if (!txt) return hs__error(HS_ERR_NO_MEMORY, "%s: formatting the report failed", fn);
+    /* atomic: temp file in the same folder, then rename */
+    char tmp[4200];
+    if (snprintf(tmp, sizeof tmp, "%s.tmp-%ld", path, (long)getpid()) >= (int)sizeof tmp) {
+        free(txt);
+        return hs__error(HS_ERR_OUT_OF_RANGE, "%s: path too long", fn);
+    }
+    FILE *out = fopen(tmp, "wb");
+    hs_status st = HS_OK;
+    if (!out) st = hs__error(HS_ERR_IO, "%s: cannot write '%s'", fn, tmp);
+    else {
+        size_t len = strlen(txt);
+        int ok = fwrite(txt, 1, len, out) == len && fputc('\n', out) != EOF;
+        ok = (fclose(out) == 0) && ok;
+        if (!ok || rename(tmp, path) != 0) {
+            remove(tmp);
+            st = hs__error(HS_ERR_IO, "%s: writing '%s' failed", fn, path);
+        }
+    }
+    free(txt);
+    if (st == HS_OK) hs__clear_error();
+    return st;
+}
