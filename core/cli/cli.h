@@ -18,5 +18,6 @@ int cli_version(int argc, char **argv);
 int cli_template(int argc, char **argv);
 int cli_synth(int argc, char **argv);
 int cli_learn(int argc, char **argv);
+int cli_fit(int argc, char **argv);
 
 #endif

@@ -9,6 +9,7 @@
 
 static const cli_command commands[] = {
     {"export", "write a personalized rigged hand (or the model's modes) as glTF 2.0 (.glb/.gltf)", cli_export},
+    {"fit", "personalize a model to a new user from one or more frames, export the hand", cli_fit},
     {"info", "describe a model file (.hsm): sizes, beta sigma, mean shape, metadata", cli_info},
     {"learn", "learn a hand shape model from a dataset of depth scans", cli_learn},
     {"synth", "generate a synthetic dataset of depth scans with ground truth", cli_synth},

@@ -778,6 +778,11 @@ HS_API hs_status hs_fit_get_frame_error(const hs_fit *fit, int frame, double *me
  * triangles then wind the other way (reverse them to keep outward normals). */
 HS_API hs_status hs_fit_get_posed_mesh(const hs_fit *fit, int frame, double *vertices,
                                        size_t vertices_count, int *mirrored);
+/* For synthetic frames with ground truth (hs_synth_dataset): distances from
+ * the frame's true surface to the fitted surface, metres (design §6).
+ * HS_ERR_FORMAT if the frame has no ground truth. `model` is the model fitted. */
+HS_API hs_status hs_fit_true_surface_error(const hs_fit *fit, const hs_model *model, int frame,
+                                           double *mean, double *median, double *p95);
 /* Write the fit as JSON ("handshape.fit/1": beta, pose DOF names, and per
  * frame the scan, hand, point count, residual mean / median / p95 in mm and
  * theta), atomically. `model` is the model that was fitted. */

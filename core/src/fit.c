@@ -2,6 +2,7 @@
  * fit.c — personalizing a model to a new user from one or more frames: the
  * public hs_fit_* API over hs__fit_frames (learn.c), and the fit report.
  */
+#include "evaluate.h"
 #include "learn.h"
 
 #include <jansson.h>
@@ -212,5 +213,35 @@ hs_status hs_fit_write_report(const hs_fit *f, const hs_model *model, const char
     }
     free(txt);
     if (st == HS_OK) hs__clear_error();
+    return st;
+}
+
+hs_status hs_fit_true_surface_error(const hs_fit *f, const hs_model *model, int frame, double *mean, double *median,
+                                    double *p95) {
+    const char *fn = "hs_fit_true_surface_error";
+    HS_TRY(check_fit(f, fn));
+    HS_TRY(hs__model_check(model, fn));
+    HS_TRY(check_frame(f, frame, fn));
+    if (model->K != f->K || model->nv != f->nv)
+        return hs__error(HS_ERR_INVALID_ARGUMENT, "%s: the model is not the one fitted", fn);
+    hs__cloud gt;
+    HS_TRY(hs__true_surface_points(f->paths[frame], &gt));
+    hs_surface *surf = NULL;
+    double *d = hs__alloc(gt.n ? gt.n : 1, sizeof(double), "distances");
+    hs_status st = d ? hs_surface_create(model, &surf) : HS_ERR_NO_MEMORY;
+    /* the ground truth is mirrored like the scan, so it meets the fit in the model's frame */
+    if (st == HS_OK)
+        st = hs__surface_distances(surf, f->res.P + (size_t)frame * 3 * f->nv, 3 * (size_t)f->nv, gt.xyz, gt.n, d);
+    if (st == HS_OK) {
+        double a, b, c;
+        hs__stats(d, gt.n, &a, &b, &c);
+        if (mean) *mean = a;
+        if (median) *median = b;
+        if (p95) *p95 = c;
+        hs__clear_error();
+    }
+    free(d);
+    hs_surface_destroy(surf);
+    hs__cloud_free(&gt);
     return st;
 }
