@@ -21,7 +21,7 @@ echo "== 1. template"
 $hs template --out "$out/template.obj" --joints "$out/template_joints.txt"
 
 echo "== 2. synthetic scans (seed 1): $S training subjects x $F frames, 1 unseen subject x 2 frames"
-rm -rf "$out/data"
+rm -rf "$out/data" && mkdir -p "$out/data"
 $hs synth "$out/data/train" --subjects "$S" --frames "$F" --seed 1
 $hs synth "$out/data/test" --subjects 1 --frames 2 --seed 1 --first-subject 1000
 

@@ -27,8 +27,12 @@ export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
 (cd build-asan && ctest --output-on-failure -j"$jobs")
 n_asan=$(cd build-asan && ctest -N | sed -n 's/^Total Tests: //p')
 
+echo "== glTF export: Khronos validator and Blender's importer on exported files"
+tests/gltf/run.sh build
+n_gltf=1
+
 echo "== fuzz targets, briefly (tools/run_fuzz.sh SECONDS runs them longer)"
 tools/run_fuzz.sh "${HS_FUZZ_SECONDS:-15}"
 
 # Reached only if everything above passed (set -e): one closing line.
-echo "summary: $((n_release + n_asan + 2)) passed, 0 failed (release ${n_release}, sanitized ${n_asan}, fuzz targets 2)"
+echo "summary: $((n_release + n_asan + n_gltf + 3)) passed, 0 failed (release ${n_release}, sanitized ${n_asan}, glTF end-to-end ${n_gltf}, fuzz targets 3)"

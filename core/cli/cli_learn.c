@@ -28,23 +28,24 @@ static void help(FILE *f) {
             "  --threads T       worker threads (default 2)\n");
 }
 
-typedef struct bar { int tty; const char *stage; double last; } bar;
+typedef struct bar { int tty; char stage[64]; double last; } bar;
 
 static int on_progress(void *user, const hs_progress *p) {
     bar *b = user;
-    if (b->stage != p->stage || p->elapsed - b->last > 0.2 || p->step == p->total) {
+    int new_stage = strcmp(b->stage, p->stage) != 0;
+    if (new_stage || p->elapsed - b->last > 0.2 || p->step == p->total) {
         int width = 30, fill = p->total > 0 ? (int)(width * (double)p->step / p->total) : 0;
         if (fill > width) fill = width;
         char bars[64];
         for (int i = 0; i < width; i++) bars[i] = i < fill ? '#' : '.';
         bars[width] = 0;
+        if (b->tty && b->stage[0] && new_stage) fputc('\n', stderr); /* keep the finished stage's line */
         if (b->tty)
             fprintf(stderr, "\r  [%s] %-22s stage %d/%d  %4d/%-4d cost %-11.5g %6.1fs", bars, p->stage,
                     p->stage_index + 1, p->num_stages, p->step, p->total, p->cost, p->elapsed);
-        else if (b->stage != p->stage)
+        else if (new_stage)
             fprintf(stderr, "  %6.1fs  stage %d/%d: %s\n", p->elapsed, p->stage_index + 1, p->num_stages, p->stage);
-        if (b->tty && b->stage && b->stage != p->stage) fputc('\n', stderr);
-        b->stage = p->stage;
+        snprintf(b->stage, sizeof b->stage, "%s", p->stage);
         b->last = p->elapsed;
         fflush(stderr);
     }
@@ -84,7 +85,7 @@ int cli_learn(int argc, char **argv) {
     int frames = 0;
     for (int s = 0; s < hs_dataset_num_subjects(ds); s++) frames += hs_dataset_num_frames(ds, s);
     printf("learning from %s: %d subjects, %d frames\n", data, hs_dataset_num_subjects(ds), frames);
-    bar b = {isatty(2), NULL, -1};
+    bar b = {isatty(2), "", -1};
     hs_model *m = NULL;
     st = hs_learn(ds, &o, on_progress, &b, &m);
     if (b.tty) fputc('\n', stderr);
