@@ -302,6 +302,13 @@ done:
     return st;
 }
 
+#ifndef HS__FIT_POSE_ROUNDS
+#define HS__FIT_POSE_ROUNDS 2
+#endif
+#ifndef HS__FIT_SHAPE_ROUNDS
+#define HS__FIT_SHAPE_ROUNDS 3
+#endif
+
 hs_status hs__fit_frames(const hs_model *model, const hs__frames *d, hs__run *run, int iterations, hs__fit_result *res) {
     const int K = model->K, nd = model->ndof;
     hs__tables t;
@@ -322,9 +329,10 @@ hs_status hs__fit_frames(const hs_model *model, const hs__frames *d, hs__run *ru
         run->stage_index = 0;
         st = hs__lp_init_correspondences(&lp, run->threads);
     }
-    if (st == HS_OK) st = hs__lp_stage(&lp, HS__FREE_THETA | HS__FREE_CORR, 2, iterations, "pose fit", run);
+    if (st == HS_OK) st = hs__lp_stage(&lp, HS__FREE_THETA | HS__FREE_CORR, HS__FIT_POSE_ROUNDS, iterations, "pose fit", run);
     if (st == HS_OK && K > 1)
-        st = hs__lp_stage(&lp, HS__FREE_THETA | HS__FREE_BETA | HS__FREE_CORR, 3, iterations, "shape fit", run);
+        st = hs__lp_stage(&lp, HS__FREE_THETA | HS__FREE_BETA | HS__FREE_CORR, HS__FIT_SHAPE_ROUNDS, iterations,
+                          "shape fit", run);
     if (st == HS_OK && res) {
         hs__lp_point_errors(&lp, &res->mean, &res->median, &res->p95);
         res->beta = hs__alloc((size_t)d->S * K, sizeof(double), "fitted beta");
