@@ -1,0 +1,196 @@
+#define _DEFAULT_SOURCE /* mkdtemp */
+/*
+ * test_fit.c — the public fitting API: a fit of synthetic frames (right and
+ * left hands) with its results, report and posed meshes; and every bad input
+ * (NULLs, counts, missing or malformed frames, a frame with no hand points,
+ * the wrong model for a report, an unwritable report path) gives a clear
+ * error.
+ */
+#include "synth.h"
+#include "test_util.h"
+
+#include "handshape.h"
+
+#include <dirent.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+static char root[256];
+
+static void rm_rf(const char *path) {
+    DIR *d = opendir(path);
+    if (d) {
+        struct dirent *e;
+        while ((e = readdir(d))) {
+            if (!strcmp(e->d_name, ".") || !strcmp(e->d_name, "..")) continue;
+            char p[1024];
+            snprintf(p, sizeof p, "%s/%s", path, e->d_name);
+            rm_rf(p);
+        }
+        closedir(d);
+        rmdir(path);
+    } else {
+        unlink(path);
+    }
+}
+
+static void make_data(const char *name, int left) {
+    char dir[512];
+    snprintf(dir, sizeof dir, "%s/%s", root, name);
+    hs_synth_options o;
+    memset(&o, 0, sizeof o);
+    o.size = sizeof o;
+    o.seed = 11;
+    o.subjects = 1;
+    o.frames_per_subject = 2;
+    o.first_subject = 2000;
+    o.left_fraction_percent = left ? 100 : 0;
+    CHECK_OK(hs_synth_dataset(dir, &o, NULL, NULL));
+}
+
+static void frame_path(char *out, size_t cap, const char *name, int f) {
+    snprintf(out, cap, "%s/%s/subject_2000/frame_%02d.json", root, name, f);
+}
+
+static void test_fit_right_and_left(void) {
+    hs_model *m = NULL;
+    CHECK_OK(hs_model_create_template(&m));
+    for (int left = 0; left < 2; left++) {
+        const char *name = left ? "left" : "right";
+        make_data(name, left);
+        char p0[600], p1[600];
+        frame_path(p0, sizeof p0, name, 0);
+        frame_path(p1, sizeof p1, name, 1);
+        const char *frames[2] = {p0, p1};
+        hs_fit_options fo;
+        memset(&fo, 0, sizeof fo);
+        fo.size = sizeof fo;
+        fo.max_points = 500;
+        hs_fit *fit = NULL;
+        CHECK_OK(hs_fit_frames(m, frames, 2, &fo, NULL, NULL, &fit));
+        if (!fit) continue;
+        CHECK(hs_fit_num_frames(fit) == 2);
+        double beta[1], theta[64];
+        CHECK_OK(hs_fit_get_beta(fit, beta, 1));
+        CHECK(beta[0] == 1.0);
+        for (int f = 0; f < 2; f++) {
+            double mean, med, p95, tmean;
+            size_t np;
+            CHECK_OK(hs_fit_get_pose(fit, f, theta, 64));
+            CHECK_OK(hs_fit_get_frame_error(fit, f, &mean, &med, &p95, &np));
+            CHECK(np > 100 && np <= 500);
+            CHECKF(mean > 0 && mean < 0.006, "%s frame %d: mean scan-to-fit %.2f mm", name, f, 1e3 * mean);
+            CHECK_OK(hs_fit_true_surface_error(fit, m, f, &tmean, NULL, NULL));
+            CHECKF(tmean < 0.008, "%s frame %d: true surface %.2f mm", name, f, 1e3 * tmean);
+            fprintf(stderr, "  %s frame %d: %zu points, scan to fit %.2f mm, true surface to fit %.2f mm\n", name, f,
+                    np, 1e3 * mean, 1e3 * tmean);
+            /* the posed mesh is in camera coordinates: near the scan's points */
+            int nv = hs_model_num_vertices(m), mirrored = -1;
+            double *V = malloc(sizeof(double) * 3 * nv);
+            CHECK_OK(hs_fit_get_posed_mesh(fit, f, V, 3 * (size_t)nv, &mirrored));
+            CHECK(mirrored == left);
+            hs_scan *scan = NULL;
+            CHECK_OK(hs_scan_load(frames[f], NULL, &scan));
+            double c[3] = {0, 0, 0}, q[3] = {0, 0, 0};
+            size_t n = hs_scan_num_points(scan);
+            double *P = malloc(sizeof(double) * 3 * n);
+            CHECK_OK(hs_scan_get_points(scan, P, 3 * n, NULL, 0));
+            for (size_t i = 0; i < n; i++)
+                for (int e = 0; e < 3; e++) c[e] += P[3 * i + e] / (double)n;
+            for (int i = 0; i < nv; i++)
+                for (int e = 0; e < 3; e++) q[e] += V[3 * i + e] / nv;
+            if (left) c[0] = -c[0]; /* scan points are mirrored into the model; the mesh is not */
+            double d = sqrt((c[0] - q[0]) * (c[0] - q[0]) + (c[1] - q[1]) * (c[1] - q[1]) + (c[2] - q[2]) * (c[2] - q[2]));
+            CHECKF(d < 0.05, "%s frame %d: posed mesh centre %.1f mm from the scan's", name, f, 1e3 * d);
+            free(P); free(V);
+            hs_scan_destroy(scan);
+        }
+        char rep[600];
+        snprintf(rep, sizeof rep, "%s/%s_fit.json", root, name);
+        CHECK_OK(hs_fit_write_report(fit, m, rep));
+        struct stat st;
+        CHECK(stat(rep, &st) == 0 && st.st_size > 500);
+        hs_fit_destroy(fit);
+    }
+    hs_model_destroy(m);
+}
+
+static void test_fit_bad_inputs(void) {
+    hs_model *m = NULL;
+    CHECK_OK(hs_model_create_template(&m));
+    char p0[600];
+    frame_path(p0, sizeof p0, "right", 0);
+    const char *ok[1] = {p0};
+    hs_fit *fit = NULL;
+    CHECK_ERR(hs_fit_frames(NULL, ok, 1, NULL, NULL, NULL, &fit), HS_ERR_INVALID_ARGUMENT);
+    CHECK_ERR(hs_fit_frames(m, NULL, 1, NULL, NULL, NULL, &fit), HS_ERR_INVALID_ARGUMENT);
+    CHECK_ERR(hs_fit_frames(m, ok, 0, NULL, NULL, NULL, &fit), HS_ERR_OUT_OF_RANGE);
+    CHECK_ERR(hs_fit_frames(m, ok, 1, NULL, NULL, NULL, NULL), HS_ERR_INVALID_ARGUMENT);
+    const char *nul[1] = {NULL};
+    CHECK_ERR(hs_fit_frames(m, nul, 1, NULL, NULL, NULL, &fit), HS_ERR_INVALID_ARGUMENT);
+    hs_fit_options fo;
+    memset(&fo, 0, sizeof fo);
+    fo.size = sizeof fo;
+    fo.max_points = 3;
+    CHECK_ERR(hs_fit_frames(m, ok, 1, &fo, NULL, NULL, &fit), HS_ERR_OUT_OF_RANGE);
+    fo.size = 2;
+    CHECK_ERR(hs_fit_frames(m, ok, 1, &fo, NULL, NULL, &fit), HS_ERR_INVALID_ARGUMENT);
+    /* a missing frame names the path */
+    char missing[600];
+    snprintf(missing, sizeof missing, "%s/nope/frame.json", root);
+    const char *mf[1] = {missing};
+    CHECK_ERR(hs_fit_frames(m, mf, 1, NULL, NULL, NULL, &fit), HS_ERR_IO);
+    CHECK(strstr(hs_last_error(), "nope") != NULL);
+    /* a JSON that is not a scan */
+    char bad[600];
+    snprintf(bad, sizeof bad, "%s/bad.json", root);
+    FILE *f = fopen(bad, "w");
+    fputs("{\"format\": \"something/else\"}", f);
+    fclose(f);
+    const char *bf[1] = {bad};
+    CHECK_ERR(hs_fit_frames(m, bf, 1, NULL, NULL, NULL, &fit), HS_ERR_FORMAT);
+    /* a frame with no hand points: its depth image is all zeros */
+    char zpng[600];
+    snprintf(zpng, sizeof zpng, "%s/right/subject_2000/frame_01.png", root);
+    uint16_t *zeros = calloc(640 * 480, sizeof(uint16_t));
+    CHECK_OK(hs__synth_write_png16(zpng, 640, 480, zeros));
+    free(zeros);
+    char p1[600];
+    frame_path(p1, sizeof p1, "right", 1);
+    const char *zf[2] = {p0, p1};
+    CHECK_ERR(hs_fit_frames(m, zf, 2, NULL, NULL, NULL, &fit), HS_ERR_NUMERIC);
+    CHECK(strstr(hs_last_error(), "empty frame") != NULL || strstr(hs_last_error(), "no pixel") != NULL);
+    /* a report needs the model that was fitted, and a writable place */
+    CHECK_OK(hs_fit_frames(m, ok, 1, NULL, NULL, NULL, &fit));
+    hs_model *other = NULL;
+    char rep[600];
+    snprintf(rep, sizeof rep, "%s/no/such/folder/r.json", root);
+    CHECK_ERR(hs_fit_write_report(fit, m, rep), HS_ERR_IO);
+    CHECK_ERR(hs_fit_write_report(fit, NULL, rep), HS_ERR_INVALID_ARGUMENT);
+    int nv = hs_model_num_vertices(m);
+    size_t nvb = 3 * (size_t)nv * 2;
+    double *B = calloc(nvb, sizeof(double)), Lb[150] = {0};
+    CHECK_OK(hs_model_get_basis(m, 0, B, 3 * (size_t)nv, Lb, 75));
+    CHECK_OK(hs_model_create_from_basis(m, 2, B, nvb, Lb, 150, NULL, 0, NULL, &other));
+    snprintf(rep, sizeof rep, "%s/r.json", root);
+    CHECK_ERR(hs_fit_write_report(fit, other, rep), HS_ERR_INVALID_ARGUMENT);
+    free(B);
+    hs_model_destroy(other);
+    double th[64];
+    CHECK_ERR(hs_fit_get_pose(fit, 5, th, 64), HS_ERR_OUT_OF_RANGE);
+    CHECK_ERR(hs_fit_get_pose(fit, 0, th, 3), HS_ERR_BUFFER_TOO_SMALL);
+    CHECK_ERR(hs_fit_get_beta(NULL, th, 1), HS_ERR_INVALID_ARGUMENT);
+    CHECK(hs_fit_num_frames(NULL) == 0);
+    hs_fit_destroy(fit);
+    hs_fit_destroy(NULL);
+    hs_model_destroy(m);
+}
+
+int main(void) {
+    snprintf(root, sizeof root, "/tmp/hs_test_fit_XXXXXX");
+    if (!mkdtemp(root)) return 1;
+    RUN(test_fit_right_and_left);
+    RUN(test_fit_bad_inputs);
+    rm_rf(root);
+    return test_summary();
+}
