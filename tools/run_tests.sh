@@ -31,8 +31,12 @@ echo "== glTF export: Khronos validator and Blender's importer on exported files
 tests/gltf/run.sh build
 n_gltf=1
 
+echo "== the Blender add-on: pytest inside the real headless Blender"
+HS_BUILD="$here/build" tests/blender/run.sh -q
+n_blender=1
+
 echo "== fuzz targets, briefly (tools/run_fuzz.sh SECONDS runs them longer)"
 tools/run_fuzz.sh "${HS_FUZZ_SECONDS:-15}"
 
 # Reached only if everything above passed (set -e): one closing line.
-echo "summary: $((n_release + n_asan + n_gltf + 3)) passed, 0 failed (release ${n_release}, sanitized ${n_asan}, glTF end-to-end ${n_gltf}, fuzz targets 3)"
+echo "summary: $((n_release + n_asan + n_gltf + n_blender + 3)) passed, 0 failed (release ${n_release}, sanitized ${n_asan}, glTF end-to-end ${n_gltf}, Blender add-on suite ${n_blender}, fuzz targets 3)"

@@ -1,0 +1,142 @@
+import json
+import os
+
+import bpy
+import numpy as np
+import pytest
+
+from conftest import call_op, reset_scene
+from handshape import binding, operators, scene_build
+
+
+def _import(dataset):
+    res, err = call_op(bpy.ops.handshape.import_dataset, directory=dataset, max_points=300)
+    assert res == {'FINISHED'}, err
+
+
+def test_learn_blocking_end_to_end(clean_scene, dataset, tmp_path):
+    _import(dataset)
+    assert bpy.app.background
+    out = str(tmp_path / "learned.hsm")
+    res, err = call_op(bpy.ops.handshape.learn, components=3, iterations=2, rounds=1,
+                       max_points=150, robust_scale=0.01, filepath=out)
+    assert res == {'FINISHED'}, err
+    props = bpy.context.scene.handshape
+    assert os.path.isfile(out) and props.model_path == out
+    assert not props.learn_running and props.learn_status.startswith("Done")
+    with binding.Model.load(out) as m:
+        assert m.num_components == 3
+        meta = m.metadata()
+    hand = bpy.data.objects[props.hand_object]
+    assert [k.name for k in scene_build.mode_keys(hand)] == ["mode_2", "mode_3"]
+
+
+def test_learn_subset_of_collections(clean_scene, dataset, tmp_path):
+    _import(dataset)
+    bpy.data.collections["subject_002"].handshape_learn = False
+    colls = operators.learn_collections(bpy.context)
+    folder, tmp = operators.make_learn_dataset(colls)
+    try:
+        assert tmp is not None
+        with binding.Dataset.open(folder) as ds:
+            assert [n for n, _f in ds.subjects()] == ["subject_000", "subject_001"]
+    finally:
+        import shutil
+        shutil.rmtree(tmp)
+    bpy.data.collections["subject_001"].handshape_learn = False
+    assert not bpy.ops.handshape.learn.poll()  # fewer than 2 subjects
+
+
+def test_learn_bad_option_reports_error(clean_scene, dataset, tmp_path):
+    _import(dataset)
+    res, err = call_op(bpy.ops.handshape.learn, components=3, iterations=1, rounds=1,
+                       max_points=150, filepath=str(tmp_path / "no" / "such" / "dir.hsm"))
+    assert res == {'CANCELLED'} and err
+    assert not bpy.context.scene.handshape.learn_running
+
+
+def test_fit_and_export(clean_scene, dataset, model_k3, tmp_path):
+    _import(dataset)
+    res, err = call_op(bpy.ops.handshape.load_model, filepath=model_k3)
+    assert res == {'FINISHED'}, err
+    scans = [o for o in bpy.data.collections["subject_001"].objects
+             if o.get(scene_build.PROP_KIND) == "scan"]
+    for o in bpy.context.selected_objects:
+        o.select_set(False)
+    for o in scans:
+        o.select_set(True)
+    bpy.context.view_layer.objects.active = scans[0]
+    res, err = call_op(bpy.ops.handshape.fit, iterations=5, max_points=300)
+    assert res == {'FINISHED'}, err
+    hands = [o for o in bpy.data.objects if o.get(scene_build.PROP_KIND) == "fit_hand"]
+    assert len(hands) == 2
+    props = bpy.context.scene.handshape
+    beta = json.loads(props.last_fit_beta)
+    assert len(beta) == 3 and beta[0] == 1.0
+    with binding.Model.load(model_k3) as m:
+        nv = m.num_vertices
+    for s, h in zip(scans, hands):
+        assert len(h.data.vertices) == nv
+        assert h.parent == s.parent  # same camera frame as the points
+        attr = s.data.attributes["residual_mm"]
+        assert "residual" in s.data.color_attributes
+        d = np.zeros(len(s.data.vertices), dtype=np.float32)
+        attr.data.foreach_get("value", d)
+        # the posed hand lies on its points: nearest-sample residual of a few mm
+        assert np.median(d) < 5.0, np.median(d)
+        # world-space check: hand and points overlap
+        hw = np.array([(h.matrix_world @ v.co)[:] for v in h.data.vertices])
+        sw = np.array([(s.matrix_world @ v.co)[:] for v in s.data.vertices])
+        assert np.linalg.norm(hw.mean(0) - sw.mean(0)) < 0.05
+    print("\nfit: " + props.last_fit_summary)
+
+    # export the personalized hand through hs_export_hand
+    glb = str(tmp_path / "hand.glb")
+    res, err = call_op(bpy.ops.handshape.export_hand, filepath=glb, source='FIT')
+    assert res == {'FINISHED'}, err
+    assert os.path.getsize(glb) > 1000
+    with open(glb, "rb") as f:
+        assert f.read(4) == b"glTF"
+
+    # it imports back as a 25-bone rig
+    reset_scene()
+    if not hasattr(np, "bool"):
+        np.bool = bool  # Blender 3.4's glTF importer uses np.bool (removed in numpy 1.24)
+    assert bpy.ops.import_scene.gltf(filepath=glb) == {'FINISHED'}
+    arms = [o for o in bpy.data.objects if o.type == 'ARMATURE']
+    assert len(arms) == 1 and len(arms[0].data.bones) == 25
+    assert "index-finger-tip" in arms[0].data.bones
+    meshes = [o for o in bpy.data.objects if o.type == 'MESH']
+    assert meshes and any(m.type == 'ARMATURE' for m in meshes[0].modifiers)
+
+
+def test_export_from_shape_keys(clean_scene, model_k3, tmp_path):
+    assert call_op(bpy.ops.handshape.load_model, filepath=model_k3)[0] == {'FINISHED'}
+    hand = bpy.data.objects[bpy.context.scene.handshape.hand_object]
+    scene_build.mode_keys(hand)[0].value = 0.7
+    glb = str(tmp_path / "keys.glb")
+    res, err = call_op(bpy.ops.handshape.export_hand, filepath=glb, source='SHAPE_KEYS',
+                       morph_targets=True)
+    assert res == {'FINISHED'}, err
+    assert os.path.getsize(glb) > 1000
+    # no fit yet: FIT source is an error, not a crash
+    res, err = call_op(bpy.ops.handshape.export_hand, filepath=str(tmp_path / "x.glb"),
+                       source='FIT')
+    assert res == {'CANCELLED'} and "no fit" in err
+    res, err = call_op(bpy.ops.handshape.export_hand,
+                       filepath=str(tmp_path / "missing" / "x.glb"))
+    assert res == {'CANCELLED'} and err
+
+
+def test_fit_bad_scan_cancels(clean_scene, dataset, tmp_path):
+    _import(dataset)
+    s = [o for o in bpy.data.objects if o.get(scene_build.PROP_KIND) == "scan"][0]
+    bad = tmp_path / "bad.json"
+    bad.write_text("[1, 2, 3]")
+    s[scene_build.PROP_SCAN] = str(bad)
+    for o in bpy.context.selected_objects:
+        o.select_set(False)
+    s.select_set(True)
+    res, err = call_op(bpy.ops.handshape.fit, iterations=2)
+    assert res == {'CANCELLED'} and err
+    assert not [o for o in bpy.data.objects if o.get(scene_build.PROP_KIND) == "fit_hand"]
