@@ -10,13 +10,28 @@
 
 void hs__shape_eval(const hs_model *m, const double *beta, double *V, double *L) {
     if (V) {
-        size_t n = (size_t)m->nv * 3;
-        for (size_t i = 0; i < n; i++) V[i] = 0.0;
-        for (int k = 0; k < m->K; k++) {
-            double b = beta[k];
-            if (b == 0.0) continue;
-            const double *Vk = m->basis_v + (size_t)k * n;
-            for (size_t i = 0; i < n; i++) V[i] += b * Vk[i];
+        /* Components in groups of up to four per pass: each pass vectorizes
+         * over the vertices and V is read and written K/4 times, not K. */
+        const size_t n = (size_t)m->nv * 3;
+        int ks[HS__MAX_COMPONENTS], nk = 0;
+        for (int k = 0; k < m->K; k++)
+            if (beta[k] != 0.0) ks[nk++] = k;
+        if (nk == 0)
+            for (size_t i = 0; i < n; i++) V[i] = 0.0;
+        for (int q = 0; q < nk; q += 4) {
+            const int g = nk - q < 4 ? nk - q : 4;
+            const double *B[4];
+            double b[4] = {0, 0, 0, 0};
+            for (int t = 0; t < 4; t++) {
+                int kk = ks[q + (t < g ? t : 0)];
+                B[t] = m->basis_v + (size_t)kk * n;
+                b[t] = t < g ? beta[kk] : 0.0;
+            }
+            const double *restrict B0 = B[0], *restrict B1 = B[1], *restrict B2 = B[2], *restrict B3 = B[3];
+            if (q == 0)
+                for (size_t i = 0; i < n; i++) V[i] = b[0] * B0[i] + b[1] * B1[i] + b[2] * B2[i] + b[3] * B3[i];
+            else
+                for (size_t i = 0; i < n; i++) V[i] += b[0] * B0[i] + b[1] * B1[i] + b[2] * B2[i] + b[3] * B3[i];
         }
     }
     if (L) {
@@ -118,10 +133,8 @@ void hs__lbs_vertex(const hs_model *m, const hs__fk *fk, const double *L, int v,
     }
 }
 
-void hs__lbs(const hs_model *m, const hs__fk *fk, const double *V, const double *L, double *P) {
-    /* Precompute each joint's affine map (B_i, g_i - B_i L_i), then blend the
-     * matrices per vertex: 12 multiply-adds per influence. */
-    double A[HS_NUM_JOINTS][12];
+/* Each joint's affine map x -> B_i x + (g_i - B_i L_i), 12 numbers. */
+static void joint_affine(const hs__fk *fk, const double *L, double A[HS_NUM_JOINTS][12]) {
     for (int i = 0; i < HS_NUM_JOINTS; i++) {
         const double *B = &fk->B[9 * i];
         double bl[3];
@@ -131,20 +144,28 @@ void hs__lbs(const hs_model *m, const hs__fk *fk, const double *V, const double 
             A[i][4 * r + 3] = fk->g[3 * i + r] - bl[r];
         }
     }
+}
+
+/* Blend a vertex's (up to 4) joint maps and apply them to x. */
+static inline void skin_apply(const double A[HS_NUM_JOINTS][12], const int32_t *J, const double *W,
+                              double x0, double x1, double x2, double *p) {
+    const double *a0 = A[J[0]], *a1 = A[J[1]], *a2 = A[J[2]], *a3 = A[J[3]];
+    double T[12];
+    for (int e = 0; e < 12; e++) T[e] = W[0] * a0[e] + W[1] * a1[e] + W[2] * a2[e] + W[3] * a3[e];
+    p[0] = T[0] * x0 + T[1] * x1 + T[2] * x2 + T[3];
+    p[1] = T[4] * x0 + T[5] * x1 + T[6] * x2 + T[7];
+    p[2] = T[8] * x0 + T[9] * x1 + T[10] * x2 + T[11];
+}
+
+void hs__lbs(const hs_model *m, const hs__fk *fk, const double *V, const double *L, double *P) {
+    /* Each joint's affine map once, then per vertex a branch-free blend of
+     * its 4 slots (unused slots: weight 0, joint 0) and one 3x4 apply. */
+    double A[HS_NUM_JOINTS][12];
+    joint_affine(fk, L, A);
     for (int v = 0; v < m->nv; v++) {
-        const int32_t *ji = &m->skin_j[HS_MAX_INFLUENCES * v];
-        const double *wi = &m->skin_w[HS_MAX_INFLUENCES * v];
-        double T[12] = {0};
-        for (int s = 0; s < HS_MAX_INFLUENCES; s++) {
-            const double w = wi[s], *a = A[ji[s]];
-            for (int e = 0; e < 12; e++) T[e] += w * a[e];
-        }
         /* read x fully before writing p: P may alias V (in-place skinning) */
         const double x0 = V[3 * v], x1 = V[3 * v + 1], x2 = V[3 * v + 2];
-        double *p = &P[3 * v];
-        p[0] = T[0] * x0 + T[1] * x1 + T[2] * x2 + T[3];
-        p[1] = T[4] * x0 + T[5] * x1 + T[6] * x2 + T[7];
-        p[2] = T[8] * x0 + T[9] * x1 + T[10] * x2 + T[11];
+        skin_apply(A, &m->skin_j[4 * v], &m->skin_w[4 * v], x0, x1, x2, &P[3 * v]);
     }
 }
 
