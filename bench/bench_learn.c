@@ -6,7 +6,7 @@
  *   build/bench_learn [--data DIR] [--subjects 20] [--frames 5] [--points 1000]
  *                     [--components 6] [--method joint|pca|template|all]
  *                     [--test-subjects 5] [--test-frames 2] [--rounds R] [--iterations I]
- *                     [--clean] [--full] [--no-forearm] [--learn-weights] [--smoothness X]
+ *                     [--clean] [--full] [--no-forearm] [--learn-weights] [--smoothness X] [--shape-prior X]
  * Data is synthesized into DIR/train_* and DIR/test_* if not there yet.
  */
 #include "bench_util.h"
@@ -15,6 +15,8 @@
 
 #include <sys/resource.h>
 #include <sys/stat.h>
+
+static double g_shape_prior = 1.0; /* --shape-prior: weight multiplier of the beta prior in fitting */
 
 static long peak_rss_mb(void) {
     struct rusage ru;
@@ -76,7 +78,7 @@ static void evaluate(const hs_model *model, const hs_model *tmpl, const hs_datas
         hs__run run = {NULL, NULL, bench_now(), 0, 1, 1};
         hs__fit_result res = {0};
         double t0 = bench_now();
-        if (hs__fit_frames(model, &d, &run, 10, &res) != HS_OK) { fprintf(stderr, "fit: %s\n", hs_last_error()); exit(1); }
+        if (hs__fit_frames(model, &d, &run, 10, g_shape_prior, &res) != HS_OK) { fprintf(stderr, "fit: %s\n", hs_last_error()); exit(1); }
         t_fit += bench_now() - t0;
         /* data points to the fitted surface */
         pe = realloc(pe, sizeof(double) * (npe + d.N));
@@ -126,6 +128,7 @@ int main(int argc, char **argv) {
         else if (!strcmp(argv[i], "--full")) full = 1;
         else if (!strcmp(argv[i], "--no-forearm")) nofa = 1;
         else if (!strcmp(argv[i], "--learn-weights")) learnw = 1;
+        else if (!strcmp(argv[i], "--shape-prior") && i + 1 < argc) g_shape_prior = atof(argv[++i]);
         else if (!strcmp(argv[i], "--smoothness") && i + 1 < argc) smooth = atof(argv[++i]);
         else { fprintf(stderr, "unknown argument %s\n", argv[i]); return 2; }
     }

@@ -309,7 +309,8 @@ done:
 #define HS__FIT_SHAPE_ROUNDS 3
 #endif
 
-hs_status hs__fit_frames(const hs_model *model, const hs__frames *d, hs__run *run, int iterations, hs__fit_result *res) {
+hs_status hs__fit_frames(const hs_model *model, const hs__frames *d, hs__run *run, int iterations,
+                         double shape_prior, hs__fit_result *res) {
     const int K = model->K, nd = model->ndof;
     hs__tables t;
     HS_TRY(hs__tables_build(model, &t));
@@ -324,7 +325,9 @@ hs_status hs__fit_frames(const hs_model *model, const hs__frames *d, hs__run *ru
     }
     if (st == HS_OK) st = hs__lp_setup(&lp, model, surf, &t, d, K, model->basis_v, model->basis_l, model->skin_w, beta0);
     if (st == HS_OK) {
-        /* the shape prior is the model's own: beta_k ~ N(0, sigma_k) */
+        /* the shape prior: beta_k ~ N(0, 1) per mode (the model's modes are
+         * scaled to the training spread), weighted by shape_prior */
+        lp.w_beta *= shape_prior > 0 ? shape_prior : 1.0;
         run->num_stages = 2;
         run->stage_index = 0;
         st = hs__lp_init_correspondences(&lp, run->threads);

@@ -28,8 +28,10 @@ typedef struct hs__fit_result {
     size_t *frame_points;     /* F: points per frame */
 } hs__fit_result;
 
-/* Fit a model (bases fixed) to frames: beta per subject, theta per frame. */
-hs_status hs__fit_frames(const hs_model *model, const hs__frames *d, hs__run *run, int iterations, hs__fit_result *res);
+/* Fit a model (bases fixed) to frames: beta per subject, theta per frame.
+ * shape_prior multiplies the weight of the beta prior (1: the default). */
+hs_status hs__fit_frames(const hs_model *model, const hs__frames *d, hs__run *run, int iterations,
+                         double shape_prior, hs__fit_result *res);
 void hs__fit_result_free(hs__fit_result *r);
 
 #ifdef __cplusplus

@@ -141,7 +141,7 @@ static void test_fit_template_frames(void) {
     make_frames(m, surf, 1, 2, 300, 0.0, 17, &d);
     hs__run run = {NULL, NULL, hs__now(), 0, 1, 2};
     hs__fit_result res = {0};
-    CHECK_OK(hs__fit_frames(m, &d, &run, 10, &res));
+    CHECK_OK(hs__fit_frames(m, &d, &run, 10, 1.0, &res));
     fprintf(stderr, "  fit of 2 frames on the template: point error mean %.3f mm, 95th %.3f mm (%.2f s)\n",
             1e3 * res.mean, 1e3 * res.p95, hs__now() - run.t0);
     /* the points carry +-0.25 mm of uniform noise per axis: |noise| ~ 0.24 mm */
@@ -186,7 +186,7 @@ static double true_surface_error(const hs_model *model, const hs_model *tmpl, co
         CHECK_OK(hs__frames_add_file(&d, tmpl, hs_dataset_frame_path(ds, s, 0), 0, 300));
         hs__run run = {NULL, NULL, hs__now(), 0, 1, 2};
         hs__fit_result res = {0};
-        CHECK_OK(hs__fit_frames(model, &d, &run, 8, &res));
+        CHECK_OK(hs__fit_frames(model, &d, &run, 8, 1.0, &res));
         hs__cloud gt;
         CHECK_OK(hs__true_surface_points(hs_dataset_frame_path(ds, s, 0), &gt));
         double *e = malloc(sizeof(double) * gt.n);
