@@ -192,7 +192,7 @@ hs_status hs__learn_frames(const hs_model *tmpl, const hs__frames *d, const hs_l
     }
     const int K = o.components, nv = tmpl->nv, nd = tmpl->ndof, S = d->S;
     run->threads = o.threads;
-    run->num_stages = 2 + S + (o.method == HS_LEARN_JOINT);
+    run->num_stages = 3 + S + (o.method == HS_LEARN_JOINT);
     run->stage_index = 0;
     hs__tables t;
     HS_TRY(hs__tables_build(tmpl, &t));
@@ -206,13 +206,29 @@ hs_status hs__learn_frames(const hs_model *tmpl, const hs__frames *d, const hs_l
     hs_status st = hs_surface_create(tmpl, &surf);
     if (st != HS_OK) goto done;
 
-    /* 1. poses on the template */
-    if ((st = hs__lp_setup(&lp0, tmpl, surf, &t, d, 1, tmpl->basis_v, tmpl->basis_l, tmpl->skin_w, NULL)) != HS_OK)
-        goto done;
+    /* 1. poses on the template, then with each subject's size: the template
+     * baseline's model (K = 2, V_2 = V_1, a global scale). Hand size is the
+     * largest variation; fitted first, the free shapes of stage 2 start
+     * close and the robust kernel does not discount the size signal. */
+    {
+        size_t nv3 = 3 * (size_t)nv;
+        double *V2 = hs__alloc(2 * nv3, sizeof(double), "scaled template"), L2[150];
+        if (!V2) { st = HS_ERR_NO_MEMORY; goto done; }
+        memcpy(V2, tmpl->basis_v, nv3 * sizeof(double));
+        memcpy(V2 + nv3, tmpl->basis_v, nv3 * sizeof(double));
+        memcpy(L2, tmpl->basis_l, 75 * sizeof(double));
+        memcpy(L2 + 75, tmpl->basis_l, 75 * sizeof(double));
+        st = hs__lp_setup(&lp0, tmpl, surf, &t, d, 2, V2, L2, tmpl->skin_w, NULL);
+        free(V2);
+        if (st != HS_OK) goto done;
+    }
     lp0.robust_scale = o.robust_scale;
+    lp0.w_beta = 1.0; /* a size prior of +-100 %: the data decides */
     if ((st = hs__lp_init_correspondences(&lp0, o.threads)) != HS_OK) goto done;
-    if ((st = hs__lp_stage(&lp0, HS__FREE_THETA | HS__FREE_CORR, 2, 8, "pose fit", run)) != HS_OK) goto done;
+    if ((st = hs__lp_stage(&lp0, HS__FREE_THETA | HS__FREE_CORR, 1, 8, "pose fit", run)) != HS_OK) goto done;
     if (rep) hs__lp_point_errors(&lp0, &rep->template_error, &rep->template_median, &rep->template_p95);
+    if ((st = hs__lp_stage(&lp0, HS__FREE_THETA | HS__FREE_BETA | HS__FREE_CORR, 2, 8, "size fit", run)) != HS_OK)
+        goto done;
 
     /* 2. each subject's own shape */
     X = hs__alloc((size_t)S * D, sizeof(double), "subject shapes");
@@ -228,7 +244,18 @@ hs_status hs__learn_frames(const hs_model *tmpl, const hs__frames *d, const hs_l
         st = subject_frames(d, s, lp0.theta, nd, &v);
         hs__lp ls;
         memset(&ls, 0, sizeof ls);
-        if (st == HS_OK) st = hs__lp_setup(&ls, tmpl, surf, &t, &v.d, 1, tmpl->basis_v, tmpl->basis_l, tmpl->skin_w, NULL);
+        /* start from the template at the subject's size */
+        double scale = 1.0 + lp0.beta[(size_t)s * 2 + 1];
+        size_t nv3 = 3 * (size_t)nv;
+        double *Vs = hs__alloc(nv3, sizeof(double), "subject start"), Ls[75];
+        if (!Vs && st == HS_OK) st = HS_ERR_NO_MEMORY;
+        if (st == HS_OK) {
+            for (size_t q = 0; q < nv3; q++) Vs[q] = scale * tmpl->basis_v[q];
+            for (int q = 0; q < 75; q++) Ls[q] = scale * tmpl->basis_l[q];
+            st = hs__lp_setup(&ls, tmpl, surf, &t, &v.d, 1, Vs, Ls, tmpl->skin_w, NULL);
+            if (st == HS_OK) ls.cscale[0] = ls.cscale0 = scale;
+        }
+        free(Vs);
         if (st == HS_OK) {
             ls.robust_scale = o.robust_scale;
             ls.w_lap *= o.smoothness;

@@ -7,8 +7,8 @@
  *
  * Energy (docs/learning.md):
  *   E = sum_n rho(|x_n - S(u_n; P(theta_f(n); V(beta_s(n)), L(beta_s(n))))|^2)
- *     + basis smoothness  sum_{k>=2,i} w_smooth^2 |Lap V_k[i]|^2
- *     + mean shape        sum_i w_lap^2 |Lap V_1[i] - Lap T[i]|^2 + w_abs^2 |V_1[i] - T[i]|^2
+ *     + basis smoothness  sum_{k>=2,i} w_smooth^2 |Lap V_k[i] - c_k Lap T[i]|^2  (c: free scales)
+ *     + mean shape        sum_i w_lap^2 |Lap V_1[i] - c_1 Lap T[i]|^2 + w_abs^2 |V_1[i] - c_1 T[i]|^2
  *     + bones             sum_{k,m} w_bone^2 |L_k[m] - sum_i c_mi V_k[i] - [k=1] o_m|^2
  *     + beta prior        sum_{s,k>=2} w_beta^2 beta_sk^2 + w_center^2 (sum_s beta_sk)^2
  *     + pose              sum_{f,d} w_limit^2 viol_fd^2 + w_pose^2 ((theta_fd - mu_d) / sigma_d)^2
@@ -70,6 +70,8 @@ typedef struct hs__lp {
     double *W;     /* nv * 4: skin weights (the model's joint slots) */
     double *beta;  /* S * K: beta[s*K] == 1 (the mean), the rest free */
     double *theta; /* F * ndof */
+    double *cscale; /* K: the template-shape scale of each component in the shape regularizers */
+    double cscale0; /* where the mean's scale c_1 is held (weakly) */
 
     /* regularizer tables (learn.c builds them from the template) */
     const double *T;       /* 3*nv template vertices */

@@ -34,6 +34,8 @@ void hs__lp_default_weights(hs__lp *lp) {
 void hs__lp_free_state(hs__lp *lp) {
     hs__lp_free_caches(lp);
     free(lp->face); free(lp->ab); free(lp->V); free(lp->L); free(lp->W); free(lp->beta); free(lp->theta);
+    free(lp->cscale);
+    lp->cscale = NULL;
     free(lp->vj_count); free(lp->vj);
     lp->face = NULL; lp->ab = NULL; lp->V = lp->L = lp->W = lp->beta = lp->theta = NULL;
     lp->vj_count = lp->vj = NULL;
@@ -62,7 +64,8 @@ hs_status hs__lp_setup(hs__lp *lp, const hs_model *tmpl, const hs_surface *surf,
     lp->W = hs__alloc((size_t)nv * 4, sizeof(double), "skin weights");
     lp->beta = hs__calloc((size_t)d->S * K, sizeof(double), "shape coefficients");
     lp->theta = hs__alloc((size_t)d->F * nd, sizeof(double), "poses");
-    if (!lp->face || !lp->ab || !lp->V || !lp->L || !lp->W || !lp->beta || !lp->theta) {
+    lp->cscale = hs__calloc((size_t)K, sizeof(double), "component scales");
+    if (!lp->face || !lp->ab || !lp->V || !lp->L || !lp->W || !lp->beta || !lp->theta || !lp->cscale) {
         hs__lp_free_state(lp);
         return HS_ERR_NO_MEMORY;
     }
@@ -73,6 +76,8 @@ hs_status hs__lp_setup(hs__lp *lp, const hs_model *tmpl, const hs_surface *surf,
             for (int e = 0; e < 3; e++) lp->L[(size_t)m * 3 * K + 3 * k + e] = L[(size_t)k * 75 + 3 * m + e];
     }
     memcpy(lp->W, W, sizeof(double) * 4 * (size_t)nv);
+    lp->cscale[0] = 1.0;
+    lp->cscale0 = 1.0;
     for (int s = 0; s < d->S; s++) {
         if (beta) memcpy(lp->beta + (size_t)s * K, beta + (size_t)s * K, sizeof(double) * K);
         lp->beta[(size_t)s * K] = 1.0;

@@ -262,29 +262,45 @@ hs_status solve(hs__lp *lp, const hs__solve_config *cfg, hs__solve_report *rep) 
 
     /* ---- regularizers, only on what is free ---- */
     if (fr & HS__FREE_BASIS) {
+        /* Per vertex i and component k: w (Lap V_k[i] - c_k Lap T[i]), and for
+         * the mean w_abs (V_1[i] - c_1 T[i]). The scales c (one per
+         * component, a shared block) let a component be the template's own
+         * shape at another size for free: Laplacian coordinates are not
+         * scale invariant, and hand size is the largest variation of all. */
         const int R = 3 * K + 3;
         for (int i = 0; i < nv; i++) {
             int deg = lp->nbr_off[i + 1] - lp->nbr_off[i];
             std::vector<int> sizes(1 + (size_t)deg, 3 * K);
-            std::vector<std::vector<double>> A(1 + (size_t)deg, std::vector<double>((size_t)R * 3 * K, 0.0));
+            sizes.push_back(K);
+            std::vector<std::vector<double>> A(2 + (size_t)deg, std::vector<double>((size_t)R * 3 * K, 0.0));
+            A.back().assign((size_t)R * K, 0.0);
             std::vector<double> c((size_t)R, 0.0);
             std::vector<double *> bl{Vblk(i)};
             for (int t = 0; t < deg; t++) bl.push_back(Vblk(lp->nbr[lp->nbr_off[i] + t]));
+            bl.push_back(lp->cscale);
+            std::vector<double> &Ac = A.back();
             for (int k = 0; k < K; k++) {
                 double wk = k == 0 ? lp->w_lap : lp->w_smooth;
                 for (int e = 0; e < 3; e++) {
                     int row = 3 * k + e;
                     A[0][(size_t)row * 3 * K + 3 * k + e] = wk;
                     for (int t = 0; t < deg; t++) A[1 + (size_t)t][(size_t)row * 3 * K + 3 * k + e] = -wk / deg;
-                    if (k == 0) c[(size_t)row] = -wk * lp->lapT[3 * i + e];
+                    Ac[(size_t)row * K + k] = -wk * lp->lapT[3 * i + e];
                 }
             }
-            for (int e = 0; e < 3; e++) { /* the mean stays near the template (fixes the gauge) */
+            for (int e = 0; e < 3; e++) { /* the mean stays near the (scaled) template: the gauge */
                 A[0][(size_t)(3 * K + e) * 3 * K + e] = lp->w_abs;
-                c[(size_t)(3 * K + e)] = -lp->w_abs * lp->T[3 * i + e];
+                Ac[(size_t)(3 * K + e) * K + 0] = -lp->w_abs * lp->T[3 * i + e];
             }
             problem.AddResidualBlock(new LinearCost(R, sizes, A, c), nullptr, bl);
         }
+        /* the mean's scale stays near where the stage started it (1, or a
+         * subject's fitted size): with the modes it would otherwise trade
+         * size back and forth */
+        std::vector<std::vector<double>> A1(1, std::vector<double>((size_t)K, 0.0));
+        A1[0][0] = lp->w_abs;
+        problem.AddResidualBlock(new LinearCost(1, {K}, A1, std::vector<double>{-lp->w_abs * lp->cscale0}), nullptr,
+                                 lp->cscale);
     }
     if (fr & (HS__FREE_BASIS | HS__FREE_JOINTS)) {
         for (int m = 0; m < HS_NUM_JOINTS; m++) {
@@ -403,6 +419,7 @@ hs_status solve(hs__lp *lp, const hs__solve_config *cfg, hs__solve_report *rep) 
         }
         for (int m = 0; m < HS_NUM_JOINTS; m++)
             if (problem.HasParameterBlock(Lblk(m))) ord->AddElementToGroup(Lblk(m), 1);
+        if (problem.HasParameterBlock(lp->cscale)) ord->AddElementToGroup(lp->cscale, 1);
         so.linear_solver_ordering.reset(ord);
         so.linear_solver_type = big ? ceres::ITERATIVE_SCHUR : ceres::DENSE_SCHUR;
         so.preconditioner_type = ceres::SCHUR_JACOBI;
