@@ -15,11 +15,12 @@ jinc="$(pkg-config --cflags jansson 2>/dev/null || true)"
 pnginc="$(pkg-config --cflags libpng 2>/dev/null || true)"
 flags=(-std=c11 -g -O1 -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all
        -I"$here/core/include" -I"$here/core/src" $jinc $pnginc)
-# only the scan sources are needed (and the shared error/alloc/skeleton code)
+# the loaders under test and what they use (no C++ dependency)
 srcs=("$here/core/src/scan.c" "$here/core/src/scan_json.c" "$here/core/src/scan_png.c"
       "$here/core/src/scan_ply.c" "$here/core/src/preprocess.c" "$here/core/src/error.c"
       "$here/core/src/alloc.c" "$here/core/src/skeleton.c"
-      "$here/core/src/model_file.c" "$here/core/src/model.c" "$here/core/src/pose.c") # + the .hsm loader
+      "$here/core/src/model_file.c" "$here/core/src/model.c" "$here/core/src/pose.c" # + the .hsm loader
+      "$here/core/src/atomic_file.c")
 libs=(-lpng -ljansson -lm)
 status=0
 for t in scan_json_png:png_json ply:ply hsm:hsm; do

@@ -197,47 +197,6 @@ static void build_free(build *b) {
     free(b->rots); free(b->jnt); free(b->idx); free(b->tnames); free(b->tname_ptrs);
 }
 
-static hs_status atomic_write(const char *fn, const char *path, const void *buf, size_t size) {
-    size_t plen = strlen(path);
-    char *tmp = hs__alloc(plen + 40, 1, "export temp name");
-    if (!tmp) return HS_ERR_NO_MEMORY;
-    int fd = -1, err = 0;
-    for (int attempt = 0; attempt < 16 && fd < 0; attempt++) {
-        snprintf(tmp, plen + 40, "%s.tmp-%ld-%d", path, (long)getpid(), attempt);
-        fd = open(tmp, O_WRONLY | O_CREAT | O_EXCL, 0666);
-        err = errno;
-        if (fd < 0 && err != EEXIST && err != EISDIR) break;
-    }
-    hs_status st = HS_OK;
-    if (fd < 0) {
-        st = hs__error(HS_ERR_IO, "%s: cannot write '%s' (temporary file '%s'): %s", fn, path, tmp, strerror(err));
-    } else {
-        const unsigned char *p = buf;
-        size_t left = size;
-        int bad = 0;
-        while (left > 0) {
-            ssize_t w = write(fd, p, left);
-            if (w < 0) {
-                if (errno == EINTR) continue;
-                bad = 1; err = errno;
-                break;
-            }
-            p += w; left -= (size_t)w;
-        }
-        if (!bad && fsync(fd) != 0 && errno != EINVAL && errno != EROFS) { bad = 1; err = errno; }
-        if (close(fd) != 0 && !bad) { bad = 1; err = errno; }
-        if (bad) st = hs__error(HS_ERR_IO, "%s: writing '%s' failed: %s", fn, tmp, strerror(err));
-        else if (rename(tmp, path) != 0) {
-            err = errno;
-            st = hs__error(HS_ERR_IO, "%s: cannot move the temporary file '%s' over '%s': %s", fn, tmp, path,
-                           strerror(err));
-        }
-        if (st != HS_OK) remove(tmp);
-    }
-    free(tmp);
-    return st;
-}
-
 /* Options, checked; *binary from the format or the extension. */
 static hs_status check_options(const char *fn, const hs_export_options *opt, const char *path, int *level,
                                int *binary, int *animation, int *morphs) {
@@ -469,7 +428,7 @@ static hs_status export_impl(const char *fn, const hs_model *m, const double *be
         .extras_json = extras,
     };
     if ((st = hs__gltf_encode(&sc, binary, &bytes, &nbytes)) != HS_OK) goto done;
-    st = atomic_write(fn, path, bytes, nbytes);
+    st = hs__write_file_atomic(fn, path, bytes, nbytes);
 
 done:
     free(bytes);

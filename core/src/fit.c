@@ -193,24 +193,8 @@ hs_status hs_fit_write_report(const hs_fit *f, const hs_model *model, const char
     char *txt = json_dumps(root, JSON_INDENT(2) | JSON_REAL_PRECISION(9));
     json_decref(root);
     if (!txt) return hs__error(HS_ERR_NO_MEMORY, "%s: formatting the report failed", fn);
-    /* atomic: temp file in the same folder, then rename */
-    char tmp[4200];
-    if (snprintf(tmp, sizeof tmp, "%s.tmp-%ld", path, (long)getpid()) >= (int)sizeof tmp) {
-        free(txt);
-        return hs__error(HS_ERR_OUT_OF_RANGE, "%s: path too long", fn);
-    }
-    FILE *out = fopen(tmp, "wb");
-    hs_status st = HS_OK;
-    if (!out) st = hs__error(HS_ERR_IO, "%s: cannot write '%s'", fn, tmp);
-    else {
-        size_t len = strlen(txt);
-        int ok = fwrite(txt, 1, len, out) == len && fputc('\n', out) != EOF;
-        ok = (fclose(out) == 0) && ok;
-        if (!ok || rename(tmp, path) != 0) {
-            remove(tmp);
-            st = hs__error(HS_ERR_IO, "%s: writing '%s' failed", fn, path);
-        }
-    }
+    size_t len = strlen(txt);
+    hs_status st = hs__write_file_atomic(fn, path, txt, len);
     free(txt);
     if (st == HS_OK) hs__clear_error();
     return st;

@@ -47,6 +47,15 @@ hs_status hs__check_finite(const double *v, size_t n, const char *fn, const char
         if (hs__st != HS_OK) return hs__st;                                                        \
     } while (0)
 
+/* ---- files (atomic_file.c) -------------------------------------------- */
+
+/* Write size bytes to path atomically (unique temporary file in the same
+ * folder, fsync, rename); HS_ERR_IO names fn, the path and the system's
+ * reason. An existing file at path is replaced whole or left untouched. */
+hs_status hs__write_file_atomic(const char *fn, const char *path, const void *data, size_t size);
+/* Temporary names PATH.tmp-PID-N tried, N < HS__ATOMIC_ATTEMPTS. */
+#define HS__ATOMIC_ATTEMPTS 100
+
 /* ---- time (clock.c) --------------------------------------------------- */
 
 /* Seconds on a monotonic clock (for elapsed times in progress reports). */

@@ -199,19 +199,6 @@ hs_status hs_model_save_memory(const hs_model *m, void *buffer, size_t capacity,
 }
 
 /* Writes all of buf to fd, retrying short writes and EINTR. */
-static int write_all(int fd, const uint8_t *buf, size_t n) {
-    while (n > 0) {
-        size_t chunk = n > ((size_t)1 << 30) ? ((size_t)1 << 30) : n;
-        ssize_t w = write(fd, buf, chunk);
-        if (w < 0) {
-            if (errno == EINTR) continue;
-            return -1;
-        }
-        buf += w;
-        n -= (size_t)w;
-    }
-    return 0;
-}
 
 hs_status hs_model_save(const hs_model *m, const char *path) {
     const char *fn = "hs_model_save";
@@ -221,35 +208,7 @@ hs_status hs_model_save(const hs_model *m, const char *path) {
     uint8_t *buf = hs__alloc((size_t)total, 1, "model file image");
     if (!buf) return HS_ERR_NO_MEMORY;
     serialize(m, offset, size, total, buf);
-    /* A temporary file in the target's folder (so rename is atomic), with a
-     * name no other writer uses at the same time (O_EXCL). */
-    size_t plen = strlen(path);
-    char *tmp = hs__alloc(plen + 40, 1, "model file temp name");
-    if (!tmp) { free(buf); return HS_ERR_NO_MEMORY; }
-    int fd = -1, err = 0;
-    for (int attempt = 0; attempt < 100 && fd < 0; attempt++) {
-        snprintf(tmp, plen + 40, "%s.tmp-%ld-%d", path, (long)getpid(), attempt);
-        fd = open(tmp, O_WRONLY | O_CREAT | O_EXCL, 0666);
-        err = errno;
-        if (fd < 0 && err != EEXIST) break;
-    }
-    hs_status st = HS_OK;
-    if (fd < 0) {
-        st = hs__error(HS_ERR_IO, "%s: cannot write '%s' (temporary file '%s'): %s", fn, path, tmp, strerror(err));
-    } else {
-        int bad = write_all(fd, buf, (size_t)total) != 0;
-        if (bad) err = errno;
-        if (!bad && fsync(fd) != 0 && errno != EINVAL && errno != EROFS) { bad = 1; err = errno; }
-        if (close(fd) != 0 && !bad) { bad = 1; err = errno; }
-        if (bad) st = hs__error(HS_ERR_IO, "%s: writing '%s' failed: %s", fn, tmp, strerror(err));
-        else if (rename(tmp, path) != 0) {
-            err = errno;
-            st = hs__error(HS_ERR_IO, "%s: cannot move the temporary file '%s' over '%s': %s", fn, tmp, path,
-                           strerror(err));
-        }
-        if (st != HS_OK) remove(tmp);
-    }
-    free(tmp);
+    hs_status st = hs__write_file_atomic(fn, path, buf, (size_t)total);
     free(buf);
     if (st == HS_OK) hs__clear_error();
     return st;

@@ -213,7 +213,7 @@ static void test_atomic(void) {
     fputs("OLD CONTENT", f);
     fclose(f);
     /* every temporary name taken (by folders): the write fails, the old file stays */
-    for (int i = 0; i < 16; i++) {
+    for (int i = 0; i < HS__ATOMIC_ATTEMPTS; i++) {
         snprintf(t, sizeof t, "%s.tmp-%ld-%d", p, (long)getpid(), i);
         CHECK(mkdir(t, 0755) == 0);
     }
@@ -224,7 +224,7 @@ static void test_atomic(void) {
     CHECK(f && fread(buf, 1, sizeof buf - 1, f) == 11);
     if (f) fclose(f);
     CHECK(!strcmp(buf, "OLD CONTENT"));
-    for (int i = 0; i < 16; i++) {
+    for (int i = 0; i < HS__ATOMIC_ATTEMPTS; i++) {
         snprintf(t, sizeof t, "%s.tmp-%ld-%d", p, (long)getpid(), i);
         rmdir(t);
     }

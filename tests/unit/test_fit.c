@@ -17,22 +17,6 @@
 
 static char root[256];
 
-static void rm_rf(const char *path) {
-    DIR *d = opendir(path);
-    if (d) {
-        struct dirent *e;
-        while ((e = readdir(d))) {
-            if (!strcmp(e->d_name, ".") || !strcmp(e->d_name, "..")) continue;
-            char p[1024];
-            snprintf(p, sizeof p, "%s/%s", path, e->d_name);
-            rm_rf(p);
-        }
-        closedir(d);
-        rmdir(path);
-    } else {
-        unlink(path);
-    }
-}
 
 static void make_data(const char *name, int left) {
     char dir[512];
@@ -191,6 +175,6 @@ int main(void) {
     if (!mkdtemp(root)) return 1;
     RUN(test_fit_right_and_left);
     RUN(test_fit_bad_inputs);
-    rm_rf(root);
+    tu_rm_rf(root);
     return test_summary();
 }

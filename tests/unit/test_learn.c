@@ -154,22 +154,6 @@ static void test_fit_template_frames(void) {
 
 static char tmp_root[256];
 
-static void rm_rf(const char *path) {
-    DIR *d = opendir(path);
-    if (d) {
-        struct dirent *e;
-        while ((e = readdir(d))) {
-            if (!strcmp(e->d_name, ".") || !strcmp(e->d_name, "..")) continue;
-            char p[1024];
-            snprintf(p, sizeof p, "%s/%s", path, e->d_name);
-            rm_rf(p);
-        }
-        closedir(d);
-        rmdir(path);
-    } else {
-        unlink(path);
-    }
-}
 
 static double true_surface_error(const hs_model *model, const hs_model *tmpl, const char *dataset) {
     hs_dataset *ds = NULL;
@@ -271,7 +255,7 @@ static void test_learn_end_to_end(void) {
     hs__frames_free(&d);
     hs_dataset_destroy(ds);
     hs_model_destroy(tmpl);
-    rm_rf(tmp_root);
+    tu_rm_rf(tmp_root);
 }
 
 int main(void) {

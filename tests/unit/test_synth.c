@@ -565,22 +565,6 @@ static void test_cancel(void) {
     CHECK(c2.calls == 3);
 }
 
-static void rm_rf(const char *path) {
-    DIR *d = opendir(path);
-    if (d) {
-        struct dirent *e;
-        while ((e = readdir(d))) {
-            if (!strcmp(e->d_name, ".") || !strcmp(e->d_name, "..")) continue;
-            char p[1024];
-            snprintf(p, sizeof p, "%s/%s", path, e->d_name);
-            rm_rf(p);
-        }
-        closedir(d);
-        rmdir(path);
-    } else {
-        remove(path);
-    }
-}
 
 int main(void) {
     snprintf(g_root, sizeof g_root, "/tmp/hs_test_synth_XXXXXX");
@@ -593,6 +577,6 @@ int main(void) {
     RUN(test_population);
     RUN(test_keypoints);
     RUN(test_cancel);
-    rm_rf(g_root);
+    tu_rm_rf(g_root);
     return test_summary();
 }

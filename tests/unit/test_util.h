@@ -81,4 +81,27 @@ static inline double tu_uniform(tu_rng *r) {
     return (double)(r->s >> 11) * (1.0 / 9007199254740992.0);
 }
 
+/* Remove a file or a folder tree (test temp folders). POSIX. */
+#include <dirent.h>
+#include <unistd.h>
+static inline void tu_rm_rf(const char *path) {
+    DIR *d = opendir(path);
+    if (d) {
+        struct dirent *e;
+        while ((e = readdir(d))) {
+            if (!strcmp(e->d_name, ".") || !strcmp(e->d_name, "..")) continue;
+            size_t n = strlen(path) + strlen(e->d_name) + 2;
+            char *p = (char *)malloc(n);
+            if (!p) continue;
+            snprintf(p, n, "%s/%s", path, e->d_name);
+            tu_rm_rf(p);
+            free(p);
+        }
+        closedir(d);
+        rmdir(path);
+    } else {
+        unlink(path);
+    }
+}
+
 #endif
