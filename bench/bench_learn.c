@@ -17,6 +17,8 @@
 #include <sys/stat.h>
 
 static double g_shape_prior = 1.0; /* --shape-prior: weight multiplier of the beta prior in fitting */
+static double g_fit_tol = 0;       /* --fit-tolerance: function tolerance of the fits (0: default) */
+static int g_fit_iters = 10;       /* --fit-iterations */
 
 static long peak_rss_mb(void) {
     struct rusage ru;
@@ -75,10 +77,10 @@ static void evaluate(const hs_model *model, const hs_model *tmpl, const hs_datas
                 fprintf(stderr, "load: %s\n", hs_last_error());
                 exit(1);
             }
-        hs__run run = {NULL, NULL, bench_now(), 0, 1, 1};
+        hs__run run = {NULL, NULL, bench_now(), 0, 1, 1, g_fit_tol};
         hs__fit_result res = {0};
         double t0 = bench_now();
-        if (hs__fit_frames(model, &d, &run, 10, g_shape_prior, &res) != HS_OK) { fprintf(stderr, "fit: %s\n", hs_last_error()); exit(1); }
+        if (hs__fit_frames(model, &d, &run, g_fit_iters, g_shape_prior, &res) != HS_OK) { fprintf(stderr, "fit: %s\n", hs_last_error()); exit(1); }
         t_fit += bench_now() - t0;
         /* data points to the fitted surface */
         pe = realloc(pe, sizeof(double) * (npe + d.N));
@@ -129,6 +131,8 @@ int main(int argc, char **argv) {
         else if (!strcmp(argv[i], "--no-forearm")) nofa = 1;
         else if (!strcmp(argv[i], "--learn-weights")) learnw = 1;
         else if (!strcmp(argv[i], "--shape-prior") && i + 1 < argc) g_shape_prior = atof(argv[++i]);
+        else if (!strcmp(argv[i], "--fit-tolerance") && i + 1 < argc) g_fit_tol = atof(argv[++i]);
+        else if (!strcmp(argv[i], "--fit-iterations") && i + 1 < argc) g_fit_iters = atoi(argv[++i]);
         else if (!strcmp(argv[i], "--smoothness") && i + 1 < argc) smooth = atof(argv[++i]);
         else { fprintf(stderr, "unknown argument %s\n", argv[i]); return 2; }
     }
@@ -166,7 +170,7 @@ int main(int argc, char **argv) {
         o.iterations = iters;
         o.learn_weights = learnw;
         o.smoothness = smooth;
-        hs__run run = {progress, NULL, bench_now(), 0, 1, 2};
+        hs__run run = {progress, NULL, bench_now(), 0, 1, 2, 0};
         hs_model *model = NULL;
         hs__learn_report rep;
         t0 = bench_now();

@@ -405,7 +405,7 @@ hs_status hs_learn(const hs_dataset *ds, const hs_learn_options *opt, hs_progres
     HS_TRY(check_options(&o, fn));
     hs_model *tmpl = NULL;
     HS_TRY(hs_model_create_template(&tmpl));
-    hs__run run = {progress, user, hs__now(), 0, 1, o.threads};
+    hs__run run = {progress, user, hs__now(), 0, 1, o.threads, 0};
     hs__frames d;
     hs_status st = hs__frames_load_dataset(ds, tmpl, o.max_points, progress, user, run.t0, &d);
     if (st == HS_OK) {

@@ -110,7 +110,7 @@ void hs__lp_prepare_frames(hs__lp *lp, int f0, int f1, bool jacobians) {
             memcpy(&c->P[3 * i], p, sizeof p);
             memcpy(&c->M[9 * i], Mi, sizeof Mi);
             if (!jacobians) continue;
-            memcpy(&c->Sx[12 * i], S, sizeof S);
+            if (lp->need_sx) memcpy(&c->Sx[12 * i], S, sizeof S);
             /* dP/dtheta */
             double *J = &c->Jt[(size_t)3 * nd * i];
             memset(J, 0, sizeof(double) * 3 * (size_t)nd);
@@ -134,6 +134,7 @@ void hs__lp_prepare_frames(hs__lp *lp, int f0, int f1, bool jacobians) {
                     }
                 }
             }
+            if (!lp->need_dL) continue;
             /* dP/dL_m = sum over slots whose path holds m of w (B_parent(m) - B_m) */
             double *D = &c->D[(size_t)9 * HS__MAX_VJ * i];
             for (int qj = 0; qj < lp->vj_count[i]; qj++) {

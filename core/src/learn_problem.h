@@ -94,6 +94,10 @@ typedef struct hs__lp {
     double w_wsum, w_wsmooth, w_wtmpl;
 
     hs__frame_cache *cache; /* F */
+    /* what the caches hold besides P, M and dP/dtheta when Jacobians are
+     * asked for: dP/dL (for the L and beta Jacobians) and S_j(x) (for the
+     * skin weights). 1 after set-up; the solver narrows them per stage. */
+    int need_dL, need_sx;
 } hs__lp;
 
 /* Allocate / free the per-frame caches of a problem. */

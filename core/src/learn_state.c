@@ -78,6 +78,7 @@ hs_status hs__lp_setup(hs__lp *lp, const hs_model *tmpl, const hs_surface *surf,
     memcpy(lp->W, W, sizeof(double) * 4 * (size_t)nv);
     lp->cscale[0] = 1.0;
     lp->cscale0 = 1.0;
+    lp->need_dL = lp->need_sx = 1;
     for (int s = 0; s < d->S; s++) {
         if (beta) memcpy(lp->beta + (size_t)s * K, beta + (size_t)s * K, sizeof(double) * K);
         lp->beta[(size_t)s * K] = 1.0;
@@ -191,7 +192,8 @@ static int on_iteration(void *user, int iteration, double cost, double elapsed) 
 
 hs_status hs__lp_stage(hs__lp *lp, unsigned free, int rounds, int iters, const char *name, hs__run *run) {
     stage_ctx ctx = {run, name, 0, rounds, iters};
-    hs__solve_config cfg = {free, iters, run->threads, 1e-6, on_iteration, &ctx};
+    hs__solve_config cfg = {free, iters, run->threads, run->function_tolerance > 0 ? run->function_tolerance : 1e-6,
+                            on_iteration, &ctx};
     for (int r = 0; r < rounds; r++) {
         ctx.round = r;
         if (free & HS__FREE_CORR) hs__lp_reanchor(lp, run->threads);

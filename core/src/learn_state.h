@@ -22,6 +22,7 @@ typedef struct hs__run {
     double t0;
     int stage_index, num_stages;
     int threads;
+    double function_tolerance; /* of each solve (0: 1e-6) */
 } hs__run;
 
 /* Set up lp over frames d for a model with K components whose basis is

@@ -61,12 +61,15 @@ class TriangleManifold : public ceres::Manifold {
 };
 
 /* One data point: r = w (x - S(u; P)). Parameter blocks, in order:
- * ab (2), theta (ndof), beta (K-1, if K > 1), V blocks of the stencil's
- * vertices (3K each), L blocks of their joints (3K each), W blocks of the
- * stencil's vertices (4 each). */
+ * ab (2), theta (ndof), beta (K-1, if K > 1), then, unless the model is
+ * fixed (fitting), V blocks of the stencil's vertices (3K each), L blocks of
+ * their joints (3K each), W blocks of the stencil's vertices (4 each). With
+ * the model fixed those blocks are left out altogether rather than set
+ * constant: a fit's residuals then carry 3 blocks instead of ~40. */
 class DataCost : public ceres::CostFunction {
   public:
-    DataCost(const hs__lp *lp, size_t n, int raw, const int32_t *sidx) : lp_(lp), n_(n) {
+    DataCost(const hs__lp *lp, size_t n, int raw, const int32_t *sidx, bool model_blocks)
+        : lp_(lp), n_(n), model_blocks_(model_blocks) {
         map_.resize((size_t)raw);
         idx_.resize((size_t)raw);
         count_ = hs__lp_unique_stencil(raw, sidx, map_.data(), idx_.data());
@@ -81,6 +84,7 @@ class DataCost : public ceres::CostFunction {
         sizes->push_back(2);
         sizes->push_back(lp->ndof);
         if (lp->K > 1) sizes->push_back(lp->K - 1);
+        if (!model_blocks) return;
         for (int c = 0; c < count; c++) sizes->push_back(3 * lp->K);
         for (int q = 0; q < nj_; q++) sizes->push_back(3 * lp->K);
         for (int c = 0; c < count; c++) sizes->push_back(4);
@@ -94,9 +98,9 @@ class DataCost : public ceres::CostFunction {
         double *Jab = J ? J[0] : nullptr, *Jth = J ? J[1] : nullptr, *Jb = (J && K > 1) ? J[2] : nullptr;
         double *JV[HS__LIMIT_MAX_CV], *JL[HS_NUM_JOINTS], *JW[HS__LIMIT_MAX_CV];
         bool anyV = false, anyL = false, anyW = false;
-        for (int c = 0; c < count_; c++) { JV[c] = J ? J[off + c] : nullptr; anyV |= JV[c] != nullptr; }
-        for (int q = 0; q < nj_; q++) { JL[q] = J ? J[off + count_ + q] : nullptr; anyL |= JL[q] != nullptr; }
-        for (int c = 0; c < count_; c++) {
+        for (int c = 0; model_blocks_ && c < count_; c++) { JV[c] = J ? J[off + c] : nullptr; anyV |= JV[c] != nullptr; }
+        for (int q = 0; model_blocks_ && q < nj_; q++) { JL[q] = J ? J[off + count_ + q] : nullptr; anyL |= JL[q] != nullptr; }
+        for (int c = 0; model_blocks_ && c < count_; c++) {
             JW[c] = J ? J[off + count_ + nj_ + c] : nullptr;
             anyW |= JW[c] != nullptr;
         }
@@ -108,6 +112,7 @@ class DataCost : public ceres::CostFunction {
   private:
     const hs__lp *lp_;
     size_t n_;
+    bool model_blocks_;
     int count_, nj_;
     std::vector<int32_t> map_, idx_, joints_;
 };
@@ -239,7 +244,10 @@ hs_status solve(hs__lp *lp, const hs__solve_config *cfg, hs__solve_report *rep) 
     auto Bblk = [&](int s) { return lp->beta + (size_t)s * K + 1; };
     auto Tblk = [&](int f) { return lp->theta + (size_t)f * nd; };
 
+    lp->need_dL = (fr & (HS__FREE_BETA | HS__FREE_JOINTS)) != 0;
+    lp->need_sx = (fr & HS__FREE_WEIGHTS) != 0;
     /* ---- data term ---- */
+    const bool model_free = (fr & (HS__FREE_BASIS | HS__FREE_JOINTS | HS__FREE_WEIGHTS)) != 0;
     std::vector<int32_t> idx(HS__LIMIT_MAX_CV);
     std::vector<double> w(HS__LIMIT_MAX_CV);
     std::vector<double *> blocks;
@@ -247,14 +255,16 @@ hs_status solve(hs__lp *lp, const hs__solve_config *cfg, hs__solve_report *rep) 
         int f = lp->frame[n], s = lp->frame_subject[f];
         int raw = hs__limit_stencil(lp->surf->lim, lp->face[n], lp->ab[2 * n], lp->ab[2 * n + 1], idx.data(),
                                     w.data(), nullptr, nullptr);
-        auto *cost = new DataCost(lp, n, raw, idx.data());
+        auto *cost = new DataCost(lp, n, raw, idx.data(), model_free);
         blocks.clear();
         blocks.push_back(&lp->ab[2 * n]);
         blocks.push_back(Tblk(f));
         if (K > 1) blocks.push_back(Bblk(s));
-        for (int32_t v : cost->vertices()) blocks.push_back(Vblk(v));
-        for (int32_t m : cost->joints()) blocks.push_back(Lblk(m));
-        for (int32_t v : cost->vertices()) blocks.push_back(Wblk(v));
+        if (model_free) {
+            for (int32_t v : cost->vertices()) blocks.push_back(Vblk(v));
+            for (int32_t m : cost->joints()) blocks.push_back(Lblk(m));
+            for (int32_t v : cost->vertices()) blocks.push_back(Wblk(v));
+        }
         problem.AddResidualBlock(cost, loss.get(), blocks);
         problem.SetManifold(&lp->ab[2 * n], &tri);
         if (!(fr & HS__FREE_CORR)) problem.SetParameterBlockConstant(&lp->ab[2 * n]);
