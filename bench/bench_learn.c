@@ -63,8 +63,8 @@ static int progress(void *user, const hs_progress *p) {
 /* Fit the model to each test subject's first frames; error stats in mm. */
 static void evaluate(const hs_model *model, const hs_model *tmpl, const hs_dataset *test, int subjects, int frames,
                      int points, const char *label) {
-    double *pe = NULL, *te = NULL;
-    size_t npe = 0, nte = 0;
+    double *pe = NULL, *te = NULL, *ne = NULL;
+    size_t npe = 0, nte = 0, nne = 0;
     double t_fit = 0;
     hs_surface *surf = NULL;
     hs_surface_create(model, &surf);
@@ -98,16 +98,30 @@ static void evaluate(const hs_model *model, const hs_model *tmpl, const hs_datas
                 hs__cloud_free(&gt);
             }
         }
+        /* the personalized shape alone, pose aside: the true neutral surface
+         * to the fitted neutral V(beta) (both in the model frame) */
+        hs__cloud gn;
+        if (hs__ground_truth_points(hs_dataset_frame_path(test, s, 0), "neutral_surface", &gn) == HS_OK) {
+            double *Vn = malloc(sizeof(double) * 3 * model->nv);
+            hs__shape_eval(model, res.beta, Vn, NULL);
+            ne = realloc(ne, sizeof(double) * (nne + gn.n));
+            hs__surface_distances(surf, Vn, 3 * (size_t)model->nv, gn.xyz, gn.n, ne + nne);
+            nne += gn.n;
+            free(Vn);
+            hs__cloud_free(&gn);
+        }
         hs__fit_result_free(&res);
         hs__frames_free(&d);
     }
-    double m1, md1, p1, m2, md2, p2;
+    double m1, md1, p1, m2, md2, p2, m3, md3, p3;
     hs__stats(pe, npe, &m1, &md1, &p1);
     hs__stats(te, nte, &m2, &md2, &p2);
+    hs__stats(ne, nne, &m3, &md3, &p3);
     printf("  %-9s scans->fit  mean %6.3f  median %6.3f  p95 %6.3f mm | true surface->fit  mean %6.3f  median %6.3f"
-           "  p95 %6.3f mm | fit %.0f ms/subject\n",
-           label, 1e3 * m1, 1e3 * md1, 1e3 * p1, 1e3 * m2, 1e3 * md2, 1e3 * p2, 1e3 * t_fit / subjects);
-    free(pe); free(te);
+           "  p95 %6.3f mm | neutral shape  mean %6.3f  median %6.3f  p95 %6.3f mm | fit %.0f ms/subject\n",
+           label, 1e3 * m1, 1e3 * md1, 1e3 * p1, 1e3 * m2, 1e3 * md2, 1e3 * p2, 1e3 * m3, 1e3 * md3, 1e3 * p3,
+           1e3 * t_fit / subjects);
+    free(pe); free(te); free(ne);
     hs_surface_destroy(surf);
 }
 

@@ -7,7 +7,9 @@
 #include <stdlib.h>
 #include <string.h>
 
-hs_status hs__true_surface_points(const char *json_path, hs__cloud *out) {
+hs_status hs__true_surface_points(const char *json_path, hs__cloud *out) { return hs__ground_truth_points(json_path, "surface", out); }
+
+hs_status hs__ground_truth_points(const char *json_path, const char *field, hs__cloud *out) {
     memset(out, 0, sizeof *out);
     unsigned char *txt = NULL;
     size_t len = 0;
@@ -17,10 +19,11 @@ hs_status hs__true_surface_points(const char *json_path, hs__cloud *out) {
     free(txt);
     if (!root) return hs__error(HS_ERR_FORMAT, "%s: line %d: %s", json_path, err.line, err.text);
     json_t *gt = json_object_get(root, "ground_truth");
-    const char *name = json_string_value(json_object_get(gt, "surface"));
-    int mirrored = json_is_true(json_object_get(gt, "mirrored"));
+    const char *name = json_string_value(json_object_get(gt, field));
+    /* the neutral surface is in the model's (right-hand) frame already */
+    int mirrored = json_is_true(json_object_get(gt, "mirrored")) && strcmp(field, "surface") == 0;
     hs_status st = HS_OK;
-    if (!gt || !name) st = hs__error(HS_ERR_FORMAT, "%s: no 'ground_truth.surface'", json_path);
+    if (!gt || !name) st = hs__error(HS_ERR_FORMAT, "%s: no 'ground_truth.%s'", json_path, field);
     char path[4096];
     if (st == HS_OK) {
         const char *slash = strrchr(json_path, '/');

@@ -17,6 +17,10 @@ extern "C" {
  * a PLY next to the sidecar), in the frame of the scan's points: mirrored
  * like them for a left hand. HS_ERR_FORMAT if the frame has no ground truth. */
 hs_status hs__true_surface_points(const char *json_path, hs__cloud *out);
+/* Any ground-truth mesh of a synthetic frame by its field: "surface" (the
+ * posed frame, camera coordinates, mirrored like the scan) or
+ * "neutral_surface" (the subject's neutral shape, the model's frame). */
+hs_status hs__ground_truth_points(const char *json_path, const char *field, hs__cloud *out);
 
 /* Distances from n points to the limit surface of control points P: the
  * closest sample, then refined on the surface. */
