@@ -31,6 +31,8 @@ static int exists(const char *p) {
     return stat(p, &st) == 0;
 }
 
+static double g_noise = 0, g_kp_noise = 0; /* --noise, --keypoint-noise of the synthesized data (0: defaults) */
+
 static void synth(const char *dir, int subjects, int frames, int first, int clean, int full, int no_forearm) {
     if (exists(dir)) return;
     hs_synth_options o;
@@ -43,6 +45,8 @@ static void synth(const char *dir, int subjects, int frames, int first, int clea
     o.clean = clean;
     o.full_visibility = full;
     o.no_forearm = no_forearm;
+    o.depth_noise = g_noise;
+    o.keypoint_noise = g_kp_noise;
     double t0 = bench_now();
     if (hs_synth_dataset(dir, &o, NULL, NULL) != HS_OK) {
         fprintf(stderr, "synth %s: %s\n", dir, hs_last_error());
@@ -121,6 +125,11 @@ static void evaluate(const hs_model *model, const hs_model *tmpl, const hs_datas
            "  p95 %6.3f mm | neutral shape  mean %6.3f  median %6.3f  p95 %6.3f mm | fit %.0f ms/subject\n",
            label, 1e3 * m1, 1e3 * md1, 1e3 * p1, 1e3 * m2, 1e3 * md2, 1e3 * p2, 1e3 * m3, 1e3 * md3, 1e3 * p3,
            1e3 * t_fit / subjects);
+    /* one machine-readable line for tools/experiments_report.py */
+    printf("RESULT method=%s K=%d test_frames=%d scan_mean=%.4f scan_median=%.4f scan_p95=%.4f posed_mean=%.4f "
+           "posed_median=%.4f posed_p95=%.4f neutral_mean=%.4f neutral_median=%.4f neutral_p95=%.4f fit_ms=%.1f\n",
+           label, model->K, frames, 1e3 * m1, 1e3 * md1, 1e3 * p1, 1e3 * m2, 1e3 * md2, 1e3 * p2, 1e3 * m3, 1e3 * md3,
+           1e3 * p3, 1e3 * t_fit / subjects);
     free(pe); free(te); free(ne);
     hs_surface_destroy(surf);
 }
@@ -146,6 +155,8 @@ int main(int argc, char **argv) {
         else if (!strcmp(argv[i], "--learn-weights")) learnw = 1;
         else if (!strcmp(argv[i], "--shape-prior") && i + 1 < argc) g_shape_prior = atof(argv[++i]);
         else if (!strcmp(argv[i], "--fit-tolerance") && i + 1 < argc) g_fit_tol = atof(argv[++i]);
+        else if (!strcmp(argv[i], "--noise") && i + 1 < argc) g_noise = atof(argv[++i]);
+        else if (!strcmp(argv[i], "--keypoint-noise") && i + 1 < argc) g_kp_noise = atof(argv[++i]);
         else if (!strcmp(argv[i], "--fit-iterations") && i + 1 < argc) g_fit_iters = atoi(argv[++i]);
         else if (!strcmp(argv[i], "--smoothness") && i + 1 < argc) smooth = atof(argv[++i]);
         else { fprintf(stderr, "unknown argument %s\n", argv[i]); return 2; }
@@ -153,9 +164,12 @@ int main(int argc, char **argv) {
     bench_print_machine("bench_learn");
     mkdir(data, 0755);
     char train[1024], test[1024];
-    const char *tag = nofa ? "_noarm" : "";
+    char tag[128] = "", part[48];
+    if (nofa) strcat(tag, "_noarm");
+    if (g_noise > 0) { snprintf(part, sizeof part, "_n%g", g_noise); strcat(tag, part); }
+    if (g_kp_noise != 0) { snprintf(part, sizeof part, "_kp%g", g_kp_noise); strcat(tag, part); }
     snprintf(train, sizeof train, "%s/train_s%d_f%d%s%s%s", data, S, F, clean ? "_clean" : "", full ? "_full" : "", tag);
-    snprintf(test, sizeof test, "%s/test_s%d%s%s%s", data, TS, clean ? "_clean" : "", full ? "_full" : "", tag);
+    snprintf(test, sizeof test, "%s/test_s%d_f%d%s%s%s", data, TS, TF, clean ? "_clean" : "", full ? "_full" : "", tag);
     synth(train, S, F, 0, clean, full, nofa);
     synth(test, TS, TF, 1000, clean, full, nofa);
     hs_dataset *dtr = NULL, *dte = NULL;
@@ -192,8 +206,10 @@ int main(int argc, char **argv) {
             fprintf(stderr, "learn %s: %s\n", methods[mth], hs_last_error());
             return 1;
         }
-        printf("%s: K = %d learned in %.1f s, peak memory %ld MiB", methods[mth], model->K, bench_now() - t0,
-               peak_rss_mb());
+        double t_learn = bench_now() - t0;
+        printf("LEARN method=%s K=%d subjects=%d frames=%d points=%zu seconds=%.1f peak_mib=%ld\n", methods[mth],
+               model->K, d.S, d.F, d.N, t_learn, peak_rss_mb());
+        printf("%s: K = %d learned in %.1f s, peak memory %ld MiB", methods[mth], model->K, t_learn, peak_rss_mb());
         if (mth == 2) printf(", training points to model: mean %.3f mm (template %.3f mm)", 1e3 * rep.train_error,
                              1e3 * rep.template_error);
         printf("\n");

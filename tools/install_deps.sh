@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Installs the Debian packages handshape needs, if any is missing.
-# Usage: tools/install_deps.sh [build|test|all]   (default: all)
+# Usage: tools/install_deps.sh [build|test|all|experiments]   (default: all)
 #   build: compilers and the libraries the C library links
 #   test:  + Blender, Python test tools, clang for fuzzing, Xvfb, glTF validator (npm)
 set -euo pipefail
@@ -20,7 +20,8 @@ test_pkgs=(clang libclang-rt-14-dev  # libFuzzer and sanitizers for fuzz targets
   xvfb imagemagick)                  # screenshots and picture checks
 
 pkgs=("${build_pkgs[@]}")
-if [ "$what" != build ]; then pkgs+=("${test_pkgs[@]}"); fi
+if [ "$what" = experiments ]; then pkgs+=(python3-matplotlib)   # plots of the experiment report
+elif [ "$what" != build ]; then pkgs+=("${test_pkgs[@]}"); fi
 
 missing=()
 for p in "${pkgs[@]}"; do
@@ -34,7 +35,7 @@ if [ ${#missing[@]} -gt 0 ]; then
   DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
 fi
 
-if [ "$what" != build ]; then
+if [ "$what" != build ] && [ "$what" != experiments ]; then
   # Node.js + npm for the Khronos glTF validator; some images ship Node from
   # elsewhere, whose npm conflicts with Debian's: use what is there.
   if ! command -v npm >/dev/null 2>&1; then

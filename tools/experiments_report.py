@@ -1,0 +1,106 @@
+#!/usr/bin/env python3
+"""Build results/report.md (and PNG plots, if matplotlib is there) from the
+bench_learn logs that tools/run_experiments.sh wrote into RESULTS/raw/.
+
+Each log holds LEARN lines (method, K, sizes, seconds, peak memory) and
+RESULT lines (method, K, test frames, errors in mm: scan-to-fit, posed true
+surface to fit, personalized neutral shape to the true neutral surface).
+"""
+import os
+import re
+import sys
+
+
+def parse(path):
+    learn, results = {}, {}
+    for line in open(path):
+        kind = line.split(" ", 1)[0]
+        if kind not in ("LEARN", "RESULT"):
+            continue
+        fields = dict(kv.split("=", 1) for kv in line.split()[1:])
+        (learn if kind == "LEARN" else results)[fields["method"]] = fields
+    return learn, results
+
+
+def main(out):
+    raw = os.path.join(out, "raw")
+    runs = {}
+    for name in sorted(os.listdir(raw)):
+        if name.endswith(".log"):
+            runs[name[:-4]] = parse(os.path.join(raw, name))
+    methods = ["template", "pca", "joint"]
+    ks = sorted({int(m.group(1)) for n in runs for m in [re.match(r"partial_K(\d+)$", n)] if m})
+    lines = ["# handshape experiments (synthetic data)", "",
+             "Produced by `tools/run_experiments.sh` (bench/bench_learn). Held-out subjects are personalized",
+             "from their first frames; errors in mm (mean). *posed*: the frame's true surface to the fitted",
+             "surface; *neutral*: the personalized neutral shape V(beta) to the subject's true neutral",
+             "surface (pose aside); *scan*: the scan's points to the fitted surface.", ""]
+
+    def table(title, rows, key):
+        lines.append("## " + title)
+        lines.append("")
+        lines.append("| run | " + " | ".join(methods) + " |")
+        lines.append("| --- |" + " --- |" * len(methods))
+        for label, name in rows:
+            if name not in runs:
+                continue
+            res = runs[name][1]
+            cells = [("%.3f" % float(res[m][key])) if m in res else "-" for m in methods]
+            lines.append("| %s | %s |" % (label, " | ".join(cells)))
+        lines.append("")
+
+    for data, title in (("partial", "partial, noisy depth scans"), ("complete", "complete, clean scans")):
+        rows = [("K = %d" % k, "%s_K%d" % (data, k)) for k in ks]
+        table("Error vs K, %s: posed true surface" % title, rows, "posed_mean")
+        table("Error vs K, %s: neutral shape" % title, rows, "neutral_mean")
+    if ks:
+        k4 = ks[1] if len(ks) > 1 else ks[0]
+        rows = [("%d frame%s" % (t, "s" if t > 1 else ""), n) for t, n in
+                ((1, "partial_K%d_frames1" % k4), (2, "partial_K%d" % k4), (5, "partial_K%d_frames5" % k4))]
+        table("Personalization from 1, 2 and 5 frames (K = %d, partial): neutral shape" % k4, rows, "neutral_mean")
+        table("Personalization from 1, 2 and 5 frames (K = %d, partial): posed true surface" % k4, rows, "posed_mean")
+        rows = [("default", "partial_K%d" % k4), ("sensor noise x2", "partial_K%d_noise2" % k4),
+                ("keypoint noise 20 mm", "partial_K%d_kpnoise20" % k4)]
+        table("Robustness (K = %d, partial): posed true surface" % k4, rows, "posed_mean")
+        table("Robustness (K = %d, partial): neutral shape" % k4, rows, "neutral_mean")
+    lines.append("## Learning time and memory (joint fit)")
+    lines.append("")
+    lines.append("| run | subjects | frames | points | seconds | peak MiB |")
+    lines.append("| --- | --- | --- | --- | --- | --- |")
+    for name, (learn, _res) in runs.items():
+        if "joint" in learn:
+            j = learn["joint"]
+            lines.append("| %s | %s | %s | %s | %s | %s |" % (name, j["subjects"], j["frames"], j["points"],
+                                                             j["seconds"], j["peak_mib"]))
+    lines.append("")
+    try:
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+        fig, axes = plt.subplots(1, 2, figsize=(10, 4))
+        for ax, data in zip(axes, ("partial", "complete")):
+            for m in methods:
+                xs, ys = [], []
+                for k in ks:
+                    res = runs.get("%s_K%d" % (data, k), ({}, {}))[1]
+                    if m in res:
+                        xs.append(k)
+                        ys.append(float(res[m]["posed_mean"]))
+                ax.plot(xs, ys, marker="o", label=m)
+            ax.set_title("%s scans" % data)
+            ax.set_xlabel("K")
+            ax.set_ylabel("true surface to fit, mean (mm)")
+            ax.grid(True, alpha=0.3)
+            ax.legend()
+        fig.tight_layout()
+        fig.savefig(os.path.join(out, "error_vs_K.png"), dpi=100)
+        lines.append("![error vs K](error_vs_K.png)")
+        lines.append("")
+    except ImportError:
+        lines.append("(matplotlib is not installed: no plots)")
+    with open(os.path.join(out, "report.md"), "w") as f:
+        f.write("\n".join(lines) + "\n")
+
+
+if __name__ == "__main__":
+    main(sys.argv[1] if len(sys.argv) > 1 else "results")
