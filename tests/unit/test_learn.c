@@ -258,7 +258,59 @@ static void test_learn_end_to_end(void) {
     tu_rm_rf(tmp_root);
 }
 
+/* Bad arguments and options of the public hs_learn are refused, with a
+ * message, before any work. */
+static void test_learn_arguments(void) {
+    char dir[256];
+    snprintf(dir, sizeof dir, "/tmp/hs_test_learn_args_XXXXXX");
+    if (!mkdtemp(dir)) { CHECK(0); return; }
+    char one[300];
+    snprintf(one, sizeof one, "%s/one", dir);
+    hs_synth_options so;
+    memset(&so, 0, sizeof so);
+    so.size = sizeof so;
+    so.subjects = 1;
+    so.frames_per_subject = 1;
+    CHECK_OK(hs_synth_dataset(one, &so, NULL, NULL));
+    hs_dataset *ds = NULL;
+    CHECK_OK(hs_dataset_open(one, &ds));
+    hs_model *m = NULL;
+    hs_learn_options o;
+    memset(&o, 0, sizeof o);
+    o.size = sizeof o;
+    CHECK_ERR(hs_learn(NULL, &o, NULL, NULL, &m), HS_ERR_INVALID_ARGUMENT);
+    CHECK_ERR(hs_learn(ds, &o, NULL, NULL, NULL), HS_ERR_INVALID_ARGUMENT);
+    o.size = 4;
+    CHECK_ERR(hs_learn(ds, &o, NULL, NULL, &m), HS_ERR_INVALID_ARGUMENT);
+    o.size = sizeof o;
+    struct { int *field; int value; const char *name; } bad[] = {
+        {&o.components, 65, "components"}, {&o.components, -1, "components"}, {&o.method, 7, "method"},
+        {&o.max_points, 5, "max_points"}, {&o.iterations, 5000, "iterations"}, {&o.rounds, -2, "rounds"},
+        {&o.threads, 100, "threads"}};
+    for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
+        int keep = *bad[i].field;
+        *bad[i].field = bad[i].value;
+        CHECK_ERR(hs_learn(ds, &o, NULL, NULL, &m), HS_ERR_OUT_OF_RANGE);
+        CHECKF(strstr(hs_last_error(), bad[i].name) != NULL, "message '%s' does not name %s", hs_last_error(),
+               bad[i].name);
+        *bad[i].field = keep;
+    }
+    o.robust_scale = -1;
+    CHECK_ERR(hs_learn(ds, &o, NULL, NULL, &m), HS_ERR_OUT_OF_RANGE);
+    o.robust_scale = 0;
+    o.smoothness = -3;
+    CHECK_ERR(hs_learn(ds, &o, NULL, NULL, &m), HS_ERR_OUT_OF_RANGE);
+    o.smoothness = 0;
+    /* one subject cannot make a shape space */
+    CHECK_ERR(hs_learn(ds, &o, NULL, NULL, &m), HS_ERR_INVALID_ARGUMENT);
+    CHECK(strstr(hs_last_error(), "2 subjects") != NULL);
+    CHECK(m == NULL);
+    hs_dataset_destroy(ds);
+    tu_rm_rf(dir);
+}
+
 int main(void) {
+    RUN(test_learn_arguments);
     RUN(test_data_jacobians);
     RUN(test_fit_template_frames);
     RUN(test_learn_end_to_end);
