@@ -33,5 +33,7 @@ K4=$(echo "$KS" | awk '{print $(NF > 1 ? 2 : 1)}')
 for T in 1 5; do run "partial_K${K4}_frames$T" --components "$K4" --test-frames "$T"; done
 run "partial_K${K4}_noise2" --components "$K4" --test-frames 2 --noise 2
 run "partial_K${K4}_kpnoise20" --components "$K4" --test-frames 2 --keypoint-noise 0.02
-python3 tools/experiments_report.py "$out"
+# Debian's python3 has the matplotlib the install step brings (a pyenv python may not)
+py=python3; [ -x /usr/bin/python3 ] && py=/usr/bin/python3
+"$py" tools/experiments_report.py "$out"
 echo "report: $out/report.md"
