@@ -8,6 +8,7 @@
  */
 #include "ik.h"
 
+#include "linalg.h"
 #include "pose.h"
 #include "skeleton.h"
 
@@ -15,41 +16,6 @@
 
 #define IK_MAX_ITER 100
 #define IK_LIMIT_WEIGHT 1.0  /* residual per radian outside a limit (keypoints are in metres) */
-
-/* Symmetric 4x4 eigen-decomposition by cyclic Jacobi; V columns = vectors. */
-static void jacobi4(double A[4][4], double V[4][4], double ev[4]) {
-    for (int i = 0; i < 4; i++)
-        for (int j = 0; j < 4; j++) V[i][j] = i == j;
-    for (int sweep = 0; sweep < 50; sweep++) {
-        double off = 0;
-        for (int p = 0; p < 4; p++)
-            for (int q = p + 1; q < 4; q++) off += A[p][q] * A[p][q];
-        if (off < 1e-30) break;
-        for (int p = 0; p < 4; p++)
-            for (int q = p + 1; q < 4; q++) {
-                if (fabs(A[p][q]) < 1e-300) continue;
-                double th = (A[q][q] - A[p][p]) / (2 * A[p][q]);
-                double t = (th >= 0 ? 1.0 : -1.0) / (fabs(th) + sqrt(th * th + 1));
-                double c = 1 / sqrt(t * t + 1), s = t * c;
-                for (int k = 0; k < 4; k++) { /* A <- J^T A J */
-                    double akp = A[k][p], akq = A[k][q];
-                    A[k][p] = c * akp - s * akq;
-                    A[k][q] = s * akp + c * akq;
-                }
-                for (int k = 0; k < 4; k++) {
-                    double apk = A[p][k], aqk = A[q][k];
-                    A[p][k] = c * apk - s * aqk;
-                    A[q][k] = s * apk + c * aqk;
-                }
-                for (int k = 0; k < 4; k++) {
-                    double vkp = V[k][p], vkq = V[k][q];
-                    V[k][p] = c * vkp - s * vkq;
-                    V[k][q] = s * vkp + c * vkq;
-                }
-            }
-    }
-    for (int i = 0; i < 4; i++) ev[i] = A[i][i];
-}
 
 /* Rotation R minimizing sum |R s_i - t_i|^2 for centred point sets (Horn 1987). */
 static void horn_rotation(int n, const double *src, const double *dst, double *R) {
@@ -62,12 +28,9 @@ static void horn_rotation(int n, const double *src, const double *dst, double *R
         {S[1][2] - S[2][1], S[0][0] - S[1][1] - S[2][2], S[0][1] + S[1][0], S[2][0] + S[0][2]},
         {S[2][0] - S[0][2], S[0][1] + S[1][0], -S[0][0] + S[1][1] - S[2][2], S[1][2] + S[2][1]},
         {S[0][1] - S[1][0], S[2][0] + S[0][2], S[1][2] + S[2][1], -S[0][0] - S[1][1] + S[2][2]}};
-    double V[4][4], ev[4];
-    jacobi4(N, V, ev);
-    int best = 0;
-    for (int i = 1; i < 4; i++)
-        if (ev[i] > ev[best]) best = i;
-    double w = V[0][best], x = V[1][best], y = V[2][best], z = V[3][best];
+    double V[16], ev[4];
+    hs__sym_eigen(4, &N[0][0], ev, V); /* descending: column 0 is the best rotation's quaternion */
+    double w = V[0], x = V[4], y = V[8], z = V[12];
     R[0] = w * w + x * x - y * y - z * z; R[1] = 2 * (x * y - w * z);         R[2] = 2 * (x * z + w * y);
     R[3] = 2 * (x * y + w * z);         R[4] = w * w - x * x + y * y - z * z; R[5] = 2 * (y * z - w * x);
     R[6] = 2 * (x * z - w * y);         R[7] = 2 * (y * z + w * x);         R[8] = w * w - x * x - y * y + z * z;
