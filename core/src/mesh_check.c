@@ -387,3 +387,43 @@ double hs__mesh_signed_volume(int nv, const double *v, int nf, const int32_t *fa
     }
     return vol / 6.0;
 }
+
+double hs__point_triangle_dist2(const double *p, const double *a, const double *b, const double *c) {
+    /* the closest point by Voronoi regions (Ericson, Real-Time Collision Detection 5.1.5) */
+    double ab[3], ac[3], ap[3], q[3];
+    hs__v3_sub(b, a, ab); hs__v3_sub(c, a, ac); hs__v3_sub(p, a, ap);
+    double d1 = hs__v3_dot(ab, ap), d2 = hs__v3_dot(ac, ap);
+    if (d1 <= 0 && d2 <= 0) { memcpy(q, a, sizeof q); goto out; }
+    double bp[3]; hs__v3_sub(p, b, bp);
+    double d3 = hs__v3_dot(ab, bp), d4 = hs__v3_dot(ac, bp);
+    if (d3 >= 0 && d4 <= d3) { memcpy(q, b, sizeof q); goto out; }
+    double vc = d1 * d4 - d3 * d2;
+    if (vc <= 0 && d1 >= 0 && d3 <= 0) {
+        double t = d1 / (d1 - d3);
+        for (int k = 0; k < 3; k++) q[k] = a[k] + t * ab[k];
+        goto out;
+    }
+    double cp[3]; hs__v3_sub(p, c, cp);
+    double d5 = hs__v3_dot(ab, cp), d6 = hs__v3_dot(ac, cp);
+    if (d6 >= 0 && d5 <= d6) { memcpy(q, c, sizeof q); goto out; }
+    double vb = d5 * d2 - d1 * d6;
+    if (vb <= 0 && d2 >= 0 && d6 <= 0) {
+        double t = d2 / (d2 - d6);
+        for (int k = 0; k < 3; k++) q[k] = a[k] + t * ac[k];
+        goto out;
+    }
+    double va = d3 * d6 - d5 * d4;
+    if (va <= 0 && (d4 - d3) >= 0 && (d5 - d6) >= 0) {
+        double t = (d4 - d3) / ((d4 - d3) + (d5 - d6));
+        for (int k = 0; k < 3; k++) q[k] = b[k] + t * (c[k] - b[k]);
+        goto out;
+    }
+    {
+        double den = 1.0 / (va + vb + vc), v = vb * den, w = vc * den;
+        for (int k = 0; k < 3; k++) q[k] = a[k] + v * ab[k] + w * ac[k];
+    }
+out:;
+    double d[3];
+    hs__v3_sub(p, q, d);
+    return hs__v3_dot(d, d);
+}

@@ -36,6 +36,9 @@ hs_status hs__mesh_analyze(int nv, int nf, const int32_t *faces, hs__mesh_report
 hs_status hs__mesh_self_intersections(int nv, const double *v, int nf, const int32_t *faces,
                                       int max_pairs, int32_t *pairs, int *count);
 
+/* Squared distance from p to the triangle abc. */
+double hs__point_triangle_dist2(const double *p, const double *a, const double *b, const double *c);
+
 /* Generalized winding number of the (possibly open) mesh around p: the sum of
  * the signed solid angles of the triangles over 4 pi. > 0.5 means inside for
  * an outward-oriented mesh. Indices are not checked (call analyze first). */

@@ -5,6 +5,8 @@
  * hand lengths, exact and noisy keypoints, left hands, cancellation.
  */
 #define _POSIX_C_SOURCE 200809L
+#include "linalg.h"
+#include "mesh_check.h"
 #include "model.h"
 #include "pose.h"
 #include "synth.h"
@@ -72,36 +74,6 @@ static int read_ply(const char *path, mesh *m) {
 
 static void mesh_free(mesh *m) { free(m->v); free(m->f); }
 
-/* closest point on triangle abc to p (Ericson), squared distance */
-static double tri_d2(const double *p, const double *a, const double *b, const double *c) {
-    double ab[3], ac[3], ap[3], q[3];
-    hs__v3_sub(b, a, ab); hs__v3_sub(c, a, ac); hs__v3_sub(p, a, ap);
-    double d1 = hs__v3_dot(ab, ap), d2 = hs__v3_dot(ac, ap);
-    if (d1 <= 0 && d2 <= 0) { memcpy(q, a, sizeof q); goto out; }
-    double bp[3]; hs__v3_sub(p, b, bp);
-    double d3 = hs__v3_dot(ab, bp), d4 = hs__v3_dot(ac, bp);
-    if (d3 >= 0 && d4 <= d3) { memcpy(q, b, sizeof q); goto out; }
-    double vc = d1 * d4 - d3 * d2;
-    if (vc <= 0 && d1 >= 0 && d3 <= 0) { double v = d1 / (d1 - d3); for (int k = 0; k < 3; k++) q[k] = a[k] + v * ab[k]; goto out; }
-    double cp[3]; hs__v3_sub(p, c, cp);
-    double d5 = hs__v3_dot(ab, cp), d6 = hs__v3_dot(ac, cp);
-    if (d6 >= 0 && d5 <= d6) { memcpy(q, c, sizeof q); goto out; }
-    double vb = d5 * d2 - d1 * d6;
-    if (vb <= 0 && d2 >= 0 && d6 <= 0) { double w = d2 / (d2 - d6); for (int k = 0; k < 3; k++) q[k] = a[k] + w * ac[k]; goto out; }
-    double va = d3 * d6 - d5 * d4;
-    if (va <= 0 && (d4 - d3) >= 0 && (d5 - d6) >= 0) {
-        double w = (d4 - d3) / ((d4 - d3) + (d5 - d6));
-        for (int k = 0; k < 3; k++) q[k] = b[k] + w * (c[k] - b[k]);
-        goto out;
-    }
-    {
-        double den = 1 / (va + vb + vc), v = vb * den, w = vc * den;
-        for (int k = 0; k < 3; k++) q[k] = a[k] + ab[k] * v + ac[k] * w;
-    }
-out:;
-    double d[3]; hs__v3_sub(p, q, d);
-    return hs__v3_dot(d, d);
-}
 
 #define CELL 0.004
 #define MAXR 6
@@ -156,7 +128,7 @@ static double grid_dist(const mesh *m, const grid *g, const double *p) {
                     size_t c = ((size_t)z * g->n[1] + y) * g->n[0] + x;
                     for (int i = g->start[c]; i < g->start[c + 1]; i++) {
                         int t = g->items[i];
-                        double d2 = tri_d2(p, m->v + 3 * m->f[3 * t], m->v + 3 * m->f[3 * t + 1], m->v + 3 * m->f[3 * t + 2]);
+                        double d2 = hs__point_triangle_dist2(p, m->v + 3 * m->f[3 * t], m->v + 3 * m->f[3 * t + 1], m->v + 3 * m->f[3 * t + 2]);
                         if (d2 < best) best = d2;
                     }
                 }
@@ -370,31 +342,6 @@ static void test_full_visibility(void) {
     CHECKF(s.mean > 0.6e-3 && s.mean < 1.2e-3, "mean %.3f mm", 1e3 * s.mean);
 }
 
-/* eigenvalues of a symmetric n x n matrix (Jacobi), in place on the diagonal */
-static void jacobi(double *A, int n) {
-    for (int sweep = 0; sweep < 100; sweep++) {
-        double off = 0;
-        for (int i = 0; i < n; i++)
-            for (int j = i + 1; j < n; j++) off += A[i * n + j] * A[i * n + j];
-        if (off < 1e-30) break;
-        for (int p = 0; p < n; p++)
-            for (int q = p + 1; q < n; q++) {
-                if (fabs(A[p * n + q]) < 1e-300) continue;
-                double th = 0.5 * atan2(2 * A[p * n + q], A[q * n + q] - A[p * n + p]);
-                double c = cos(th), s = sin(th);
-                for (int k = 0; k < n; k++) {
-                    double akp = A[k * n + p], akq = A[k * n + q];
-                    A[k * n + p] = c * akp - s * akq;
-                    A[k * n + q] = s * akp + c * akq;
-                }
-                for (int k = 0; k < n; k++) {
-                    double apk = A[p * n + k], aqk = A[q * n + k];
-                    A[p * n + k] = c * apk - s * aqk;
-                    A[q * n + k] = s * apk + c * aqk;
-                }
-            }
-    }
-}
 
 static void test_population(void) {
     hs__template_data t = {0};
@@ -431,9 +378,9 @@ static void test_population(void) {
             for (size_t i = 0; i < D; i++) g += X[a * D + i] * X[b * D + i];
             G[a * S + b] = g;
         }
-    jacobi(G, S);
-    double ev[S], tot = 0;
-    for (int i = 0; i < S; i++) { ev[i] = fmax(G[i * S + i], 0); tot += ev[i]; }
+    double ev[S], U[S * S], tot = 0;
+    CHECK_OK(hs__sym_eigen(S, G, ev, U));
+    for (int i = 0; i < S; i++) { ev[i] = fmax(ev[i], 0); tot += ev[i]; }
     qsort(ev, S, sizeof *ev, cmp_d);
     double acc = 0;
     int k = 0;
