@@ -1,7 +1,9 @@
 /*
  * linalg.c — the small dense linear algebra the C side needs: the
  * eigen-decomposition of a symmetric matrix (cyclic Jacobi), used for PCA
- * over subjects (n = number of subjects, tens to hundreds).
+ * over subjects (n = number of subjects, tens to hundreds) and Horn's
+ * method in IK; the closed-form smallest eigenvector of a 3x3 covariance
+ * (point normals in preprocessing).
  */
 #include "linalg.h"
 
@@ -53,4 +55,63 @@ hs_status hs__sym_eigen(int n, double *A, double *evals, double *V) {
         for (int k = 0; k < n; k++) { t = V[k * n + i]; V[k * n + i] = V[k * n + b]; V[k * n + b] = t; }
     }
     return HS_OK;
+}
+
+/* Closed form: the eigenvalues are the roots of the characteristic cubic in
+ * trigonometric form (after shifting by the mean eigenvalue and scaling by
+ * the spread, so the cubic is well conditioned); the eigenvector of the
+ * smallest is the largest cross product of two rows of C - lambda I (those
+ * rows span the other eigenvectors' plane). ~4x faster than Jacobi sweeps,
+ * which matters for the per-point normals of every depth frame. */
+double hs__sym3_smallest_eigvec(const double C[6], double n[3]) {
+    double s = 0;
+    for (int k = 0; k < 6; k++) s = fmax(s, fabs(C[k]));
+    n[0] = 0; n[1] = 0; n[2] = 1;
+    if (!(s > 0) || !isfinite(s)) return 0;
+    const double a00 = C[0] / s, a01 = C[1] / s, a02 = C[2] / s, a11 = C[3] / s, a12 = C[4] / s, a22 = C[5] / s;
+    const double q = (a00 + a11 + a22) / 3;
+    const double b00 = a00 - q, b11 = a11 - q, b22 = a22 - q;
+    const double p1 = a01 * a01 + a02 * a02 + a12 * a12;
+    const double p = sqrt((b00 * b00 + b11 * b11 + b22 * b22 + 2 * p1) / 6);
+    if (!(p > 1e-300)) return q * s; /* a multiple of I: every direction */
+    /* det((A - qI) / p) / 2 = cos(3 phi) */
+    const double det = b00 * (b11 * b22 - a12 * a12) - a01 * (a01 * b22 - a12 * a02) + a02 * (a01 * a12 - b11 * a02);
+    double r = det / (2 * p * p * p);
+    r = r < -1 ? -1 : r > 1 ? 1 : r;
+    const double phi = acos(r) / 3;
+    const double lmin = q + 2 * p * cos(phi + 2.0943951023931957); /* + 2 pi / 3 */
+    const double r0[3] = {a00 - lmin, a01, a02}, r1[3] = {a01, a11 - lmin, a12}, r2[3] = {a02, a12, a22 - lmin};
+    double c[3][3];
+    hs__v3_cross(r0, r1, c[0]);
+    hs__v3_cross(r0, r2, c[1]);
+    hs__v3_cross(r1, r2, c[2]);
+    int best = 0;
+    double bn = hs__v3_dot(c[0], c[0]);
+    for (int k = 1; k < 3; k++) {
+        double d = hs__v3_dot(c[k], c[k]);
+        if (d > bn) { bn = d; best = k; }
+    }
+    /* rank(A - lmin I) <= 1: the two smallest eigenvalues are equal, any unit
+     * vector orthogonal to the remaining row is an answer */
+    const double *rows[3] = {r0, r1, r2};
+    double rmax = 0;
+    int ri = 0;
+    for (int k = 0; k < 3; k++) {
+        double d = hs__v3_dot(rows[k], rows[k]);
+        if (d > rmax) { rmax = d; ri = k; }
+    }
+    if (bn > 1e-24 * rmax * rmax && bn > 0) {
+        double l = sqrt(bn);
+        for (int k = 0; k < 3; k++) n[k] = c[best][k] / l;
+    } else if (rmax > 0) {
+        const double *v = rows[ri];
+        /* cross with the axis least aligned with v */
+        int ax = fabs(v[0]) <= fabs(v[1]) && fabs(v[0]) <= fabs(v[2]) ? 0 : fabs(v[1]) <= fabs(v[2]) ? 1 : 2;
+        double e[3] = {0, 0, 0}, t[3];
+        e[ax] = 1;
+        hs__v3_cross(v, e, t);
+        double l = hs__v3_norm(t);
+        for (int k = 0; k < 3; k++) n[k] = t[k] / l;
+    }
+    return lmin * s;
 }

@@ -12,6 +12,13 @@ extern "C" {
  * eigenvalues in descending order, eigenvectors as the columns of V (n x n). */
 hs_status hs__sym_eigen(int n, double *A, double *evals, double *V);
 
+/* Unit eigenvector of the smallest eigenvalue of the symmetric 3x3 matrix
+ * C = [xx xy xz; . yy yz; . . zz] (closed form, no iteration): the normal of
+ * a covariance of surface points. Degenerate cases (two or three equal
+ * smallest eigenvalues, C = 0) still give a unit vector, one of the valid
+ * answers. Returns the smallest eigenvalue. */
+double hs__sym3_smallest_eigvec(const double C[6], double n[3]);
+
 #ifdef __cplusplus
 }
 #endif

@@ -50,6 +50,7 @@
  * a tournament tree for the argmax (same tie rule).
  */
 #include "preprocess.h"
+#include "linalg.h"
 
 #include <float.h>
 #include <stdlib.h>
@@ -99,46 +100,6 @@ double hs__pp_jump_threshold(double z, double f, double depth_scale) {
 
 /* ---- small linear algebra ------------------------------------------------ */
 
-/* Unit eigenvector of the smallest eigenvalue of a symmetric 3x3 matrix
- * (cyclic Jacobi). */
-static void smallest_eigvec(const double C[6] /* xx xy xz yy yz zz */, double n[3]) {
-    double a[3][3] = {{C[0], C[1], C[2]}, {C[1], C[3], C[4]}, {C[2], C[4], C[5]}};
-    double V[3][3] = {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}};
-    for (int sweep = 0; sweep < 12; sweep++) {
-        double off = fabs(a[0][1]) + fabs(a[0][2]) + fabs(a[1][2]);
-        double scale = fabs(a[0][0]) + fabs(a[1][1]) + fabs(a[2][2]);
-        if (off <= 1e-15 * scale || off == 0) break;
-        for (int p = 0; p < 2; p++)
-            for (int q = p + 1; q < 3; q++) {
-                if (a[p][q] == 0) continue;
-                double theta = (a[q][q] - a[p][p]) / (2 * a[p][q]);
-                double t = (theta >= 0 ? 1 : -1) / (fabs(theta) + sqrt(theta * theta + 1));
-                double c = 1 / sqrt(t * t + 1), s = t * c;
-                for (int k = 0; k < 3; k++) { /* A = A J */
-                    double akp = a[k][p], akq = a[k][q];
-                    a[k][p] = c * akp - s * akq;
-                    a[k][q] = s * akp + c * akq;
-                }
-                for (int k = 0; k < 3; k++) { /* A = J^T A */
-                    double apk = a[p][k], aqk = a[q][k];
-                    a[p][k] = c * apk - s * aqk;
-                    a[q][k] = s * apk + c * aqk;
-                }
-                for (int k = 0; k < 3; k++) {
-                    double vkp = V[k][p], vkq = V[k][q];
-                    V[k][p] = c * vkp - s * vkq;
-                    V[k][q] = s * vkp + c * vkq;
-                }
-            }
-    }
-    int m = 0;
-    if (a[1][1] < a[m][m]) m = 1;
-    if (a[2][2] < a[m][m]) m = 2;
-    n[0] = V[0][m]; n[1] = V[1][m]; n[2] = V[2][m];
-    double l = hs__v3_norm(n);
-    if (l > 0) { n[0] /= l; n[1] /= l; n[2] /= l; }
-}
-
 /* Accumulates points; normal from their covariance, facing the camera. */
 typedef struct { double s[3], ss[6]; size_t n; } pca_acc;
 static void pca_add(pca_acc *a, const double *p) {
@@ -158,7 +119,7 @@ static void pca_normal(const pca_acc *a, const double *P, double *n) {
     double k = 1.0 / (double)a->n, m[3] = {a->s[0] * k, a->s[1] * k, a->s[2] * k};
     double C[6] = {a->ss[0] * k - m[0] * m[0], a->ss[1] * k - m[0] * m[1], a->ss[2] * k - m[0] * m[2],
                    a->ss[3] * k - m[1] * m[1], a->ss[4] * k - m[1] * m[2], a->ss[5] * k - m[2] * m[2]};
-    smallest_eigvec(C, n);
+    hs__sym3_smallest_eigvec(C, n);
     if (!(hs__v3_norm(n) > 0.5)) { toward_camera(P, n); return; }
     if (hs__v3_dot(n, P) > 0) { n[0] = -n[0]; n[1] = -n[1]; n[2] = -n[2]; }
 }
@@ -168,17 +129,14 @@ static void pca_normal(const pca_acc *a, const double *P, double *n) {
 typedef struct {
     size_t cap; /* power of two */
     int bits;
+    size_t count; /* keys of the current generation */
     uint64_t *keys;
     uint32_t *stamp;
     uint32_t *val;
     uint32_t gen;
 } vhash;
 
-static hs_status vhash_init(vhash *H, size_t n) {
-    memset(H, 0, sizeof *H);
-    size_t cap = 16;
-    int bits = 4;
-    while (cap < 2 * n + 16) { cap <<= 1; bits++; }
+static hs_status vhash_alloc(vhash *H, size_t cap, int bits) {
     H->cap = cap;
     H->bits = bits;
     H->keys = hs__alloc(cap, sizeof(uint64_t), "voxel hash");
@@ -187,23 +145,61 @@ static hs_status vhash_init(vhash *H, size_t n) {
     if (!H->keys || !H->stamp || !H->val) return HS_ERR_NO_MEMORY;
     return HS_OK;
 }
+/* Room for n keys without growing (it grows past that). */
+static hs_status vhash_init(vhash *H, size_t n) {
+    memset(H, 0, sizeof *H);
+    size_t cap = 16;
+    int bits = 4;
+    while (cap < 2 * n + 16) { cap <<= 1; bits++; }
+    H->gen = 1;
+    return vhash_alloc(H, cap, bits);
+}
 static void vhash_free(vhash *H) {
     free(H->keys); free(H->stamp); free(H->val);
     memset(H, 0, sizeof *H);
 }
-/* Slot of key; *fresh = 1 if newly inserted (val to be set by caller). */
+static size_t vhash_home(const vhash *H, uint64_t key) {
+    return (size_t)((key * 0x9E3779B97F4A7C15ull) >> (64 - H->bits));
+}
+/* Twice the slots, the current generation's keys and values moved over. */
+static int vhash_grow(vhash *H) {
+    vhash G;
+    memset(&G, 0, sizeof G);
+    if (vhash_alloc(&G, 2 * H->cap, H->bits + 1) != HS_OK) { vhash_free(&G); return 0; }
+    G.gen = 1;
+    for (size_t i = 0; i < H->cap; i++) {
+        if (H->stamp[i] != H->gen) continue;
+        size_t s = vhash_home(&G, H->keys[i]);
+        while (G.stamp[s] == 1) s = (s + 1) & (G.cap - 1);
+        G.stamp[s] = 1;
+        G.keys[s] = H->keys[i];
+        G.val[s] = H->val[i];
+    }
+    G.count = H->count;
+    vhash_free(H);
+    *H = G;
+    return 1;
+}
+/* Slot of key; *fresh = 1 if newly inserted (val to be set by caller). The
+ * slot stays valid until the next insertion. SIZE_MAX: out of memory. */
 static size_t vhash_slot(vhash *H, uint64_t key, int *fresh) {
-    size_t mask = H->cap - 1, s = (size_t)((key * 0x9E3779B97F4A7C15ull) >> (64 - H->bits));
+    size_t mask = H->cap - 1, s = vhash_home(H, key);
     while (H->stamp[s] == H->gen) {
         if (H->keys[s] == key) { *fresh = 0; return s; }
         s = (s + 1) & mask;
     }
+    if (2 * (H->count + 1) > H->cap) { /* keep the load <= 1/2 */
+        if (!vhash_grow(H)) return SIZE_MAX;
+        return vhash_slot(H, key, fresh);
+    }
     H->stamp[s] = H->gen;
     H->keys[s] = key;
+    H->count++;
     *fresh = 1;
     return s;
 }
 static void vhash_clear(vhash *H) {
+    H->count = 0;
     if (++H->gen == 0) { memset(H->stamp, 0, H->cap * sizeof(uint32_t)); H->gen = 1; }
 }
 
@@ -226,11 +222,12 @@ static void bbox(const double *P, size_t n, double *mn, double *mx) {
         }
 }
 
-/* Occupied voxels at cell size h; with rep/repd, the point nearest each
- * occupied cell's centre (rep[cell], cells numbered in order of first
- * occurrence). */
+/* Occupied voxels at cell size h (SIZE_MAX: out of memory); with rep/repd
+ * (room for rep_cap cells), the point nearest each occupied cell's centre
+ * (rep[cell], cells numbered in order of first occurrence; cells past
+ * rep_cap are counted, not recorded). */
 static size_t voxel_pass(const double *P, size_t n, const double *mn, double h, vhash *H, size_t *rep,
-                         double *repd) {
+                         double *repd, size_t rep_cap) {
     vhash_clear(H);
     double inv = 1.0 / h;
     size_t occ = 0;
@@ -244,16 +241,18 @@ static size_t voxel_pass(const double *P, size_t n, const double *mn, double h, 
         int fresh = 0;
         if (key != last_key) {
             s = vhash_slot(H, key, &fresh);
+            if (s == SIZE_MAX) return SIZE_MAX;
             last_key = key;
         }
         if (fresh) H->val[s] = (uint32_t)occ++;
         if (rep) {
+            uint32_t v = H->val[s];
+            if (v >= rep_cap) continue;
             double d = 0;
             for (int k = 0; k < 3; k++) {
                 double e = P[3 * i + k] - (mn[k] + (c[k] + 0.5) * h);
                 d += e * e;
             }
-            uint32_t v = H->val[s];
             if (fresh || d < repd[v]) { rep[v] = i; repd[v] = d; }
         }
     }
@@ -414,11 +413,14 @@ hs_status hs__pp_subsample(const double *P, size_t n, size_t m, size_t *sel, siz
     int use_fps = m <= FPS_MAX_POINTS;
     double hmin = ext / (double)(KEY_MAX - 1);
 
+    /* the hash starts with room for a few times m cells (the search stays
+     * near m) and grows if a pass needs more: a frame's preprocessing
+     * touches less fresh memory (page faults are a visible part of it) */
     vhash H;
-    hs_status st = vhash_init(&H, n);
-    size_t *rep = hs__alloc(n, sizeof(size_t), "subsample");
-    double *repd = hs__alloc(n, sizeof(double), "subsample");
-    if (st != HS_OK || !rep || !repd) { st = HS_ERR_NO_MEMORY; goto out; }
+    size_t *rep = NULL;
+    double *repd = NULL;
+    hs_status st = vhash_init(&H, n < 4 * m + 64 ? n : 4 * m + 64);
+    if (st != HS_OK) goto out;
 
     /* Search the cell size. occ(h) is roughly area / h^2 and decreasing. */
     double lo = hmin, hi = 2 * ext; /* occ(lo) largest, occ(hi) <= 8 */
@@ -428,7 +430,8 @@ hs_status hs__pp_subsample(const double *P, size_t n, size_t m, size_t *sel, siz
     double h = ext / sqrt((double)m);
     for (int it = 0; it < 40; it++) {
         if (!(h > lo && h < hi)) h = sqrt(lo * hi);
-        size_t occ = voxel_pass(P, n, mn, h, &H, NULL, NULL);
+        size_t occ = voxel_pass(P, n, mn, h, &H, NULL, NULL, 0);
+        if (occ == SIZE_MAX) { st = HS_ERR_NO_MEMORY; goto out; }
         if (occ >= m && occ < occ_ge) { occ_ge = occ; best_ge = h; }
         if (occ <= m && occ > occ_le) { occ_le = occ; best_le = h; }
         if (occ >= lo_target && occ <= hi_target) break;
@@ -441,7 +444,21 @@ hs_status hs__pp_subsample(const double *P, size_t n, size_t m, size_t *sel, siz
         best_ge = hmin;
     }
     double hsel = use_fps ? best_ge : best_le;
-    size_t occ = voxel_pass(P, n, mn, hsel, &H, rep, repd);
+    /* the occupancy at hsel is known from the search, except in the
+     * duplicates case; a pass that finds more cells than room is redone */
+    size_t rep_cap = use_fps ? (occ_ge != SIZE_MAX ? occ_ge : m) : (occ_le > 0 ? occ_le : m);
+    size_t occ;
+    for (;;) {
+        rep = hs__alloc(rep_cap, sizeof(size_t), "subsample");
+        repd = hs__alloc(rep_cap, sizeof(double), "subsample");
+        if (!rep || !repd) { st = HS_ERR_NO_MEMORY; goto out; }
+        occ = voxel_pass(P, n, mn, hsel, &H, rep, repd, rep_cap);
+        if (occ == SIZE_MAX) { st = HS_ERR_NO_MEMORY; goto out; }
+        if (occ <= rep_cap) break;
+        free(rep);
+        free(repd);
+        rep_cap = occ;
+    }
 
     if (!use_fps || occ <= m) {
         size_t k = occ < m ? occ : m;
@@ -874,6 +891,7 @@ static hs_status pgrid_build(pgrid *g, const double *P, size_t n, double hcell) 
         uint32_t c[3];
         int fresh;
         size_t s = vhash_slot(&g->H, voxel_key(&P[3 * i], g->mn, g->inv, c), &fresh);
+        if (s == SIZE_MAX) { free(cell); return HS_ERR_NO_MEMORY; }
         if (fresh) g->H.val[s] = (uint32_t)nc++;
         cell[i] = g->H.val[s];
     }

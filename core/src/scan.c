@@ -145,9 +145,7 @@ hs_status hs__scan_build(hs__scan_meta *meta, const char *name, const void *dept
     }
     s->pose = meta->pose;
     s->pose_count = meta->pose_count;
-    s->ground_truth_json = meta->ground_truth_json;
     meta->pose = NULL;
-    meta->ground_truth_json = NULL;
 
     hs_scan_info *in = &s->info;
     in->width = meta->width;
@@ -160,7 +158,7 @@ hs_status hs__scan_build(hs__scan_meta *meta, const char *name, const void *dept
     in->has_keypoints = meta->has_keypoints;
     for (int j = 0; j < HS_NUM_JOINTS; j++) in->num_keypoints += meta->kp_present[j] != 0;
     in->has_pose = meta->has_pose;
-    in->has_ground_truth = s->ground_truth_json != NULL;
+    in->has_ground_truth = meta->has_ground_truth;
     in->has_mask = mask != NULL;
     in->num_pose_values = s->pose_count;
     in->num_raw_points = num_raw;
@@ -274,7 +272,6 @@ void hs_scan_destroy(hs_scan *s) {
     free(s->points);
     free(s->normals);
     free(s->pose);
-    free(s->ground_truth_json);
     free(s);
 }
 
@@ -324,9 +321,6 @@ hs_status hs_scan_get_init_pose(const hs_scan *s, double *theta, size_t theta_co
     return HS_OK;
 }
 
-const char *hs__scan_ground_truth_json(const hs_scan *s) {
-    return s && s->magic == HS__SCAN_MAGIC ? s->ground_truth_json : NULL;
-}
 
 /* ---- datasets ---------------------------------------------------------------- */
 

@@ -49,7 +49,7 @@ typedef struct hs__scan_meta {
     char *depth_path;  /* "depth" (NULL: default stem) */
     char *mask_path;   /* "mask" (NULL: optional default STEM_mask.png) */
     char *points_path; /* "points" (a PLY frame) */
-    char *ground_truth_json; /* compact JSON text of "ground_truth", or NULL */
+    int has_ground_truth;    /* a "ground_truth" object is present (read by evaluate.c) */
 } hs__scan_meta;
 
 hs_status hs__scan_parse_json_memory(const char *text, size_t len, const char *name,
@@ -93,7 +93,6 @@ struct hs_scan {
     int32_t kp_present[HS_NUM_JOINTS];
     double *pose;
     size_t pose_count;
-    char *ground_truth_json;
 };
 
 /* Build a scan from an already parsed sidecar and the bytes of its data
@@ -110,10 +109,6 @@ hs_status hs__scan_build(hs__scan_meta *meta, const char *name, const void *dept
 hs_status hs__scan_load_memory(const char *json, size_t json_size, const void *data,
                                size_t data_size, const void *mask, size_t mask_size,
                                const hs_scan_options *opt, hs_scan **out);
-
-/* The raw (compact) JSON text of the frame's "ground_truth" member, or NULL
- * if the frame has none. Owned by the scan. */
-const char *hs__scan_ground_truth_json(const hs_scan *scan);
 
 #ifdef __cplusplus
 }

@@ -288,13 +288,8 @@ static hs_status parse_root(const json_t *root, const char *name, hs__scan_meta 
             describe(gt, d, sizeof d);
             return hs__error(HS_ERR_FORMAT, "%s: field 'ground_truth' is %s, not an object", name, d);
         }
-        char *txt = json_dumps(gt, JSON_COMPACT | JSON_REAL_PRECISION(17));
-        if (!txt) return hs__error(HS_ERR_NO_MEMORY, "%s: copying 'ground_truth' failed", name);
-        size_t len = strlen(txt);
-        m->ground_truth_json = hs__alloc(len + 1, 1, "ground truth");
-        if (m->ground_truth_json) memcpy(m->ground_truth_json, txt, len + 1);
-        free(txt);
-        if (!m->ground_truth_json) return HS_ERR_NO_MEMORY;
+        /* evaluation reads it from the file when asked (hs__ground_truth_points) */
+        m->has_ground_truth = 1;
     }
     return HS_OK;
 }
@@ -326,6 +321,5 @@ void hs__scan_meta_free(hs__scan_meta *m) {
     free(m->depth_path);
     free(m->mask_path);
     free(m->points_path);
-    free(m->ground_truth_json);
     memset(m, 0, sizeof *m);
 }

@@ -10,6 +10,7 @@
  */
 #define _POSIX_C_SOURCE 200809L
 #include "preprocess.h"
+#include "linalg.h"
 #include "scan.h"
 #include "test_util.h"
 
@@ -158,46 +159,6 @@ static hs_status ref_preprocess_depth(const hs__depth_frame *f, const hs__pp_par
                                       hs__cloud *out, size_t *num_raw);
 /* ---- small linear algebra ------------------------------------------------ */
 
-/* Unit eigenvector of the smallest eigenvalue of a symmetric 3x3 matrix
- * (cyclic Jacobi). */
-static void smallest_eigvec(const double C[6] /* xx xy xz yy yz zz */, double n[3]) {
-    double a[3][3] = {{C[0], C[1], C[2]}, {C[1], C[3], C[4]}, {C[2], C[4], C[5]}};
-    double V[3][3] = {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}};
-    for (int sweep = 0; sweep < 12; sweep++) {
-        double off = fabs(a[0][1]) + fabs(a[0][2]) + fabs(a[1][2]);
-        double scale = fabs(a[0][0]) + fabs(a[1][1]) + fabs(a[2][2]);
-        if (off <= 1e-15 * scale || off == 0) break;
-        for (int p = 0; p < 2; p++)
-            for (int q = p + 1; q < 3; q++) {
-                if (a[p][q] == 0) continue;
-                double theta = (a[q][q] - a[p][p]) / (2 * a[p][q]);
-                double t = (theta >= 0 ? 1 : -1) / (fabs(theta) + sqrt(theta * theta + 1));
-                double c = 1 / sqrt(t * t + 1), s = t * c;
-                for (int k = 0; k < 3; k++) { /* A = A J */
-                    double akp = a[k][p], akq = a[k][q];
-                    a[k][p] = c * akp - s * akq;
-                    a[k][q] = s * akp + c * akq;
-                }
-                for (int k = 0; k < 3; k++) { /* A = J^T A */
-                    double apk = a[p][k], aqk = a[q][k];
-                    a[p][k] = c * apk - s * aqk;
-                    a[q][k] = s * apk + c * aqk;
-                }
-                for (int k = 0; k < 3; k++) {
-                    double vkp = V[k][p], vkq = V[k][q];
-                    V[k][p] = c * vkp - s * vkq;
-                    V[k][q] = s * vkp + c * vkq;
-                }
-            }
-    }
-    int m = 0;
-    if (a[1][1] < a[m][m]) m = 1;
-    if (a[2][2] < a[m][m]) m = 2;
-    n[0] = V[0][m]; n[1] = V[1][m]; n[2] = V[2][m];
-    double l = hs__v3_norm(n);
-    if (l > 0) { n[0] /= l; n[1] /= l; n[2] /= l; }
-}
-
 /* Accumulates points; normal from their covariance, facing the camera. */
 typedef struct { double s[3], ss[6]; size_t n; } pca_acc;
 static void pca_add(pca_acc *a, const double *p) {
@@ -217,7 +178,7 @@ static void pca_normal(const pca_acc *a, const double *P, double *n) {
     double k = 1.0 / (double)a->n, m[3] = {a->s[0] * k, a->s[1] * k, a->s[2] * k};
     double C[6] = {a->ss[0] * k - m[0] * m[0], a->ss[1] * k - m[0] * m[1], a->ss[2] * k - m[0] * m[2],
                    a->ss[3] * k - m[1] * m[1], a->ss[4] * k - m[1] * m[2], a->ss[5] * k - m[2] * m[2]};
-    smallest_eigvec(C, n);
+    hs__sym3_smallest_eigvec(C, n);
     if (!(hs__v3_norm(n) > 0.5)) { toward_camera(P, n); return; }
     if (hs__v3_dot(n, P) > 0) { n[0] = -n[0]; n[1] = -n[1]; n[2] = -n[2]; }
 }
@@ -903,6 +864,67 @@ static void test_flying_pixels(void) {
     CHECK(n > 2000); /* the planes themselves stay (largest component: both, joined) */
     hs_scan_destroy(s);
     free(P); free(img);
+}
+
+/* The closed-form smallest eigenvector (normals) against the Jacobi
+ * solver: random rotations, eigenvalue spreads from isotropic to 1e-9
+ * (a flat patch), equal pairs, and zero. */
+static int e_of(int i, int j) {
+    static const int m[3][3] = {{0, 1, 2}, {1, 3, 4}, {2, 4, 5}};
+    return m[i][j];
+}
+static void test_normal_eigvec(void) {
+    tu_rng rng = {11};
+    double worst = 0;
+    for (int t = 0; t < 3000; t++) {
+        /* a random rotation from a unit quaternion */
+        double q[4], l = 0;
+        for (int k = 0; k < 4; k++) { q[k] = tu_uniform(&rng) - 0.5; l += q[k] * q[k]; }
+        l = sqrt(l);
+        for (int k = 0; k < 4; k++) q[k] /= l;
+        double w = q[0], x = q[1], y = q[2], z = q[3];
+        double R[9] = {1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y),
+                       2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x),
+                       2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)};
+        double ev[3] = {1e-4 * (0.2 + tu_uniform(&rng)), 0, 0};
+        int kind = t % 4;
+        ev[1] = ev[0] * (kind == 3 ? 1 : 0.05 + 0.95 * tu_uniform(&rng));
+        ev[2] = kind == 0 ? ev[1] * pow(10, -9 * tu_uniform(&rng)) : kind == 1 ? 0 : kind == 2 ? ev[1] * 0.5 : ev[1];
+        double C[6], A[9];
+        int idx[6][2] = {{0, 0}, {0, 1}, {0, 2}, {1, 1}, {1, 2}, {2, 2}};
+        for (int e = 0; e < 6; e++) {
+            int i = idx[e][0], j = idx[e][1];
+            C[e] = 0;
+            for (int k = 0; k < 3; k++) C[e] += R[3 * i + k] * ev[k] * R[3 * j + k];
+        }
+        for (int e = 0; e < 6; e++) { A[3 * idx[e][0] + idx[e][1]] = C[e]; A[3 * idx[e][1] + idx[e][0]] = C[e]; }
+        double n[3];
+        double lmin = hs__sym3_smallest_eigvec(C, n);
+        CHECKF(fabs(hs__v3_norm(n) - 1) < 1e-12, "trial %d: |n| = %.17g", t, hs__v3_norm(n));
+        double jev[3], V[9];
+        CHECK_OK(hs__sym_eigen(3, A, jev, V));
+        CHECKF(fabs(lmin - jev[2]) <= 1e-12 * ev[0], "trial %d: smallest eigenvalue %.6g vs %.6g", t, lmin, jev[2]);
+        /* residual |C n - lmin n| relative to the spread */
+        double r = 0;
+        for (int i = 0; i < 3; i++) {
+            double ci = -lmin * n[i];
+            for (int j = 0; j < 3; j++) ci += C[e_of(i, j)] * n[j];
+            r += ci * ci;
+        }
+        r = sqrt(r) / ev[0];
+        if (r > worst) worst = r;
+        CHECKF(r < 1e-10, "trial %d (kind %d): residual %.3g", t, kind, r);
+        if (kind == 0 || kind == 1 || kind == 2) { /* distinct smallest: the direction itself */
+            double gap = (ev[1] - ev[2]) / ev[0];
+            double d = fabs(n[0] * R[2] + n[1] * R[5] + n[2] * R[8]);
+            CHECKF(1 - d < 1e-20 / (gap * gap) + 1e-14, "trial %d: normal off by %.3g (gap %.3g)", t, 1 - d, gap);
+        }
+    }
+    fprintf(stderr, "  3x3 smallest eigenvector: worst relative residual %.2g over 3000 matrices\n", worst);
+    double Z[6] = {0}, I3[6] = {2, 0, 0, 2, 0, 2}, n[3];
+    hs__sym3_smallest_eigvec(Z, n);
+    CHECK(fabs(hs__v3_norm(n) - 1) < 1e-15);
+    CHECK(hs__sym3_smallest_eigvec(I3, n) == 2 && fabs(hs__v3_norm(n) - 1) < 1e-15);
 }
 
 static void test_subsample_count_determinism(void) {
@@ -1599,13 +1621,12 @@ static void test_pose_and_ground_truth(void) {
     CHECK_OK(hs_scan_get_init_pose(s, th, 7));
     CHECK(th[0] == 0.1 && th[1] == -0.2 && th[5] == 1.5 && th[6] == 0.25);
     CHECK_ERR(hs_scan_get_init_pose(s, th, 6), HS_ERR_BUFFER_TOO_SMALL);
-    const char *gt = hs__scan_ground_truth_json(s);
-    CHECK(gt && strstr(gt, "\"wrist\":[1,2,3]") && strstr(gt, "\"note\":\"x\""));
     hs_scan_destroy(s);
     write_sidecar("noposed.json", w, h, 20, 20, 9.5, 7.5, "right", ", \"depth\": \"posed.png\"");
     CHECK_OK(hs_scan_load(path_in("noposed.json"), NULL, &s));
     CHECK_ERR(hs_scan_get_init_pose(s, th, 7), HS_ERR_OUT_OF_RANGE);
-    CHECK(hs__scan_ground_truth_json(s) == NULL);
+    CHECK_OK(hs_scan_get_info(s, &info));
+    CHECK(!info.has_ground_truth);
     hs_scan_destroy(s);
     free(img);
 }
@@ -1725,6 +1746,7 @@ int main(void) {
     RUN(test_left_mirroring);
     RUN(test_keypoint_segmentation);
     RUN(test_flying_pixels);
+    RUN(test_normal_eigvec);
     RUN(test_subsample_count_determinism);
     RUN(test_subsample_matches_reference);
     RUN(test_preprocess_matches_reference);
