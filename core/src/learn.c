@@ -357,6 +357,8 @@ hs_status hs__fit_frames(const hs_model *model, const hs__frames *d, hs__run *ru
         lp.w_beta *= shape_prior > 0 ? shape_prior : 1.0;
         run->num_stages = 2;
         run->stage_index = 0;
+        lp.init_density = 1;
+        hs__lp_enable_stencil_memo(&lp, (size_t)64 << 20); /* an optimization: without it, the same result */
         st = hs__lp_init_correspondences(&lp, run->threads);
     }
     if (st == HS_OK) st = hs__lp_stage(&lp, HS__FREE_THETA | HS__FREE_CORR, HS__FIT_POSE_ROUNDS, iterations, "pose fit", run);

@@ -92,6 +92,15 @@ void hs__lp_prepare_frames(hs__lp *lp, int f0, int f1, bool jacobians) {
         }
         hs__fk fk;
         hs__fk_compute(m, c->L, th, &fk);
+        /* per joint, the joint DOFs on its path to the root (nd <= 64): a
+         * slot's column loop visits only those */
+        uint64_t on_path_dofs[HS_NUM_JOINTS] = {0};
+        if (jacobians)
+            for (int d = 0; d < nd; d++) {
+                if (m->dofs[d].kind != HS__DOF_JOINT) continue;
+                for (int j = 0; j < HS_NUM_JOINTS; j++)
+                    if (on_path(j, m->dofs[d].joint)) on_path_dofs[j] |= (uint64_t)1 << d;
+            }
         /* -[.]x J_l for the global rotation columns */
         for (int i = 0; i < lp->nv; i++) {
             const int32_t *js = &m->skin_j[HS_MAX_INFLUENCES * i];
@@ -123,15 +132,16 @@ void hs__lp_prepare_frames(hs__lp *lp, int f0, int f1, bool jacobians) {
                 if (dof->kind == HS__DOF_TRANSLATION) J[dof->axis * nd + d] = 1;
                 else if (dof->kind == HS__DOF_ROTATION)
                     for (int e = 0; e < 3; e++) J[e * nd + d] = KJ[3 * e + dof->axis];
-                else {
-                    const double *u = &fk.axis[3 * d], *g = &fk.g[3 * dof->joint];
-                    for (int s = 0; s < HS_MAX_INFLUENCES; s++) {
-                        if (ws[s] == 0.0 || !on_path(js[s], dof->joint)) continue;
-                        double rel[3], t[3];
-                        hs__v3_sub(S[s], g, rel);
-                        hs__v3_cross(u, rel, t);
-                        for (int e = 0; e < 3; e++) J[e * nd + d] += ws[s] * t[e];
-                    }
+            }
+            for (int s = 0; s < HS_MAX_INFLUENCES; s++) {
+                if (ws[s] == 0.0) continue;
+                for (uint64_t bits = on_path_dofs[js[s]]; bits; bits &= bits - 1) {
+                    const int d = __builtin_ctzll(bits);
+                    const double *u = &fk.axis[3 * d], *g = &fk.g[3 * m->dofs[d].joint];
+                    double rel[3], t[3];
+                    hs__v3_sub(S[s], g, rel);
+                    hs__v3_cross(u, rel, t);
+                    for (int e = 0; e < 3; e++) J[e * nd + d] += ws[s] * t[e];
                 }
             }
             if (!lp->need_dL) continue;
@@ -171,6 +181,41 @@ int hs__lp_point_joints(const hs__lp *lp, int count, const int32_t *idx, int32_t
     return n;
 }
 
+/* ---- the stencil memo ---------------------------------------------------- */
+
+struct hs__stencil_memo {
+    int stride;     /* unique stencil entries per slot */
+    int32_t *face;  /* N: the slot's face, -1 empty */
+    double *ab;     /* 2N */
+    double *w;      /* N * 3 * stride: w, wa, wb of the unique vertices */
+};
+
+int hs__lp_enable_stencil_memo(hs__lp *lp, size_t max_bytes) {
+    if (lp->memo) return 1;
+    const int stride = hs__limit_max_stencil(lp->surf->lim);
+    const size_t per = sizeof(int32_t) + 2 * sizeof(double) + 3 * (size_t)stride * sizeof(double);
+    if (lp->N == 0 || stride < 1 || per > max_bytes / lp->N) return 0;
+    struct hs__stencil_memo *m = calloc(1, sizeof *m);
+    if (!m) return 0;
+    m->stride = stride;
+    m->face = malloc(sizeof(int32_t) * lp->N);
+    m->ab = malloc(sizeof(double) * 2 * lp->N);
+    m->w = malloc(sizeof(double) * 3 * (size_t)stride * lp->N);
+    if (!m->face || !m->ab || !m->w) {
+        free(m->face); free(m->ab); free(m->w); free(m);
+        return 0;
+    }
+    for (size_t n = 0; n < lp->N; n++) m->face[n] = -1;
+    lp->memo = m;
+    return 1;
+}
+
+void hs__lp_free_stencil_memo(hs__lp *lp) {
+    if (!lp->memo) return;
+    free(lp->memo->face); free(lp->memo->ab); free(lp->memo->w); free(lp->memo);
+    lp->memo = NULL;
+}
+
 void hs__lp_data_residual(const hs__lp *lp, size_t n, const double *ab, const int32_t *map, int count,
                           const int32_t *idx, int nj, const int32_t *joints, double *r, double *J_ab,
                           double *J_theta, double *J_beta, double **J_V, double **J_L, double **J_W) {
@@ -180,15 +225,34 @@ void hs__lp_data_residual(const hs__lp *lp, size_t n, const double *ab, const in
     const double pw = lp->w_data * (lp->point_weight ? lp->point_weight[n] : 1.0);
     int32_t sidx[HS__LIMIT_MAX_CV];
     double rw[HS__LIMIT_MAX_CV], rwa[HS__LIMIT_MAX_CV], rwb[HS__LIMIT_MAX_CV];
-    double w[HS__LIMIT_MAX_CV] = {0}, wa[HS__LIMIT_MAX_CV] = {0}, wb[HS__LIMIT_MAX_CV] = {0};
+    double w[HS__LIMIT_MAX_CV], wa[HS__LIMIT_MAX_CV], wb[HS__LIMIT_MAX_CV];
     /* A face's stencil always has the same control points in the same order;
      * a point may appear more than once (Bfr near boundaries), so entries are
      * summed into the residual's unique vertices through map. */
-    int raw = hs__limit_stencil(lp->surf->lim, lp->face[n], ab[0], ab[1], sidx, rw, rwa, rwb);
-    for (int q = 0; q < raw; q++) {
-        w[map[q]] += rw[q];
-        wa[map[q]] += rwa[q];
-        wb[map[q]] += rwb[q];
+    struct hs__stencil_memo *memo = lp->memo;
+    double *slot = memo && count <= memo->stride ? memo->w + (size_t)3 * memo->stride * n : NULL;
+    if (slot && memo->face[n] == lp->face[n] && memo->ab[2 * n] == ab[0] && memo->ab[2 * n + 1] == ab[1]) {
+        memcpy(w, slot, sizeof(double) * (size_t)count);
+        memcpy(wa, slot + memo->stride, sizeof(double) * (size_t)count);
+        memcpy(wb, slot + 2 * memo->stride, sizeof(double) * (size_t)count);
+    } else {
+        memset(w, 0, sizeof(double) * (size_t)count);
+        memset(wa, 0, sizeof(double) * (size_t)count);
+        memset(wb, 0, sizeof(double) * (size_t)count);
+        int raw = hs__limit_stencil(lp->surf->lim, lp->face[n], ab[0], ab[1], sidx, rw, rwa, rwb);
+        for (int q = 0; q < raw; q++) {
+            w[map[q]] += rw[q];
+            wa[map[q]] += rwa[q];
+            wb[map[q]] += rwb[q];
+        }
+        if (slot) {
+            memcpy(slot, w, sizeof(double) * (size_t)count);
+            memcpy(slot + memo->stride, wa, sizeof(double) * (size_t)count);
+            memcpy(slot + 2 * memo->stride, wb, sizeof(double) * (size_t)count);
+            memo->face[n] = lp->face[n];
+            memo->ab[2 * n] = ab[0];
+            memo->ab[2 * n + 1] = ab[1];
+        }
     }
     double S[3] = {0, 0, 0}, Sa[3] = {0, 0, 0}, Sb[3] = {0, 0, 0};
     for (int q = 0; q < count; q++) {

@@ -98,7 +98,22 @@ typedef struct hs__lp {
      * asked for: dP/dL (for the L and beta Jacobians) and S_j(x) (for the
      * skin weights). 1 after set-up; the solver narrows them per stage. */
     int need_dL, need_sx;
+    /* sampling density of the k-d tree that starts the correspondences
+     * (hs_closest_create: density^2 samples per face; 0: 4). Walking
+     * refines them anyway, so fits (few frames, time-critical) use 1. */
+    int init_density;
+    /* optional memo of each point's last stencil (NULL: none). Levenberg-
+     * Marquardt evaluates an accepted step's point twice (its cost, then its
+     * Jacobians): the second stencil comes from here. Owned by the problem
+     * (hs__lp_enable_stencil_memo); each point's slot is touched only by its
+     * own residual, so parallel evaluation is safe. */
+    struct hs__stencil_memo *memo;
 } hs__lp;
+
+/* Give the problem a stencil memo if it costs at most max_bytes (returns 1
+ * if it has one). */
+int hs__lp_enable_stencil_memo(hs__lp *lp, size_t max_bytes);
+void hs__lp_free_stencil_memo(hs__lp *lp);
 
 /* Allocate / free the per-frame caches of a problem. */
 hs_status hs__lp_alloc_caches(hs__lp *lp);

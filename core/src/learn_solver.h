@@ -1,6 +1,7 @@
 /*
- * learn_solver.h — the C interface of the Ceres adapter (solver_ceres.cpp):
- * minimize the energy of an hs__lp over the unknowns a config frees.
+ * learn_solver.h — minimize the energy of an hs__lp over the unknowns a
+ * config frees: the Ceres adapter (solver_ceres.cpp) and, for small fits,
+ * a dense Schur-complement Levenberg-Marquardt in C (solver_small.c).
  */
 #ifndef HS_LEARN_SOLVER_H
 #define HS_LEARN_SOLVER_H
@@ -30,6 +31,14 @@ typedef struct hs__solve_report {
 /* Solve in place: the unknowns of lp hold the result (also on cancel: the
  * last accepted iterate). */
 hs_status hs__solve(hs__lp *lp, const hs__solve_config *cfg, hs__solve_report *rep);
+
+/* The same energy and step rule in C for small problems with the model fixed
+ * (solver_small.c): a few poses and betas plus the correspondences. */
+int hs__solve_small_applies(const hs__lp *lp, unsigned free);
+hs_status hs__solve_small(hs__lp *lp, const hs__solve_config *cfg, hs__solve_report *rep);
+
+/* hs__solve_small where it applies, else hs__solve (Ceres). */
+hs_status hs__lp_solve(hs__lp *lp, const hs__solve_config *cfg, hs__solve_report *rep);
 
 #ifdef __cplusplus
 }

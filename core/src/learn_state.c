@@ -33,6 +33,7 @@ void hs__lp_default_weights(hs__lp *lp) {
 
 void hs__lp_free_state(hs__lp *lp) {
     hs__lp_free_caches(lp);
+    hs__lp_free_stencil_memo(lp);
     free(lp->face); free(lp->ab); free(lp->V); free(lp->L); free(lp->W); free(lp->beta); free(lp->theta);
     free(lp->cscale);
     lp->cscale = NULL;
@@ -132,7 +133,8 @@ static void *corr_job(void *arg) {
         size_t n0 = first_point(lp, f), n1 = first_point(lp, f + 1);
         if (jb->init) {
             hs_closest *cl = NULL;
-            hs_status st = hs_closest_create(lp->surf, P, 3 * (size_t)lp->nv, 4, &cl);
+            const int density = lp->init_density > 0 ? lp->init_density : 4;
+            hs_status st = hs_closest_create(lp->surf, P, 3 * (size_t)lp->nv, density, &cl);
             if (st != HS_OK) { jb->st = st; return NULL; }
             st = hs_closest_query(cl, n1 - n0, lp->x + 3 * n0, 1, lp->face + n0, lp->ab + 2 * n0, NULL, NULL);
             hs_closest_destroy(cl);
@@ -198,7 +200,7 @@ hs_status hs__lp_stage(hs__lp *lp, unsigned free, int rounds, int iters, const c
         ctx.round = r;
         if (free & HS__FREE_CORR) hs__lp_reanchor(lp, run->threads);
         hs__solve_report rep;
-        HS_TRY(hs__solve(lp, &cfg, &rep));
+        HS_TRY(hs__lp_solve(lp, &cfg, &rep));
     }
     if (free & HS__FREE_CORR) hs__lp_reanchor(lp, run->threads);
     run->stage_index++;

@@ -60,16 +60,84 @@ class TriangleManifold : public ceres::Manifold {
     }
 };
 
+/* The pose of a frame as several parameter blocks: the global DOFs, then
+ * one block per finger chain (the DOFs of the joints below each child of the
+ * wrist). A point's residual depends only on the chains its stencil's
+ * vertices are skinned to, so it carries those blocks alone: a fingertip
+ * sees 6 + 4 pose parameters instead of 32, which makes the Schur
+ * complement's per-point outer products several times cheaper. Used for
+ * small problems with the model fixed (dense Schur); the iterative Schur of
+ * learning keeps one block per frame for its block-Jacobi preconditioner. */
+struct ThetaLayout {
+    int ng = 1;
+    int start[HS_NUM_JOINTS + 1] = {0}, size[HS_NUM_JOINTS + 1] = {0};
+    uint32_t joint_mask[HS_NUM_JOINTS] = {0}; /* groups the joint's transform depends on */
+
+    void build(const hs__lp *lp, bool split) {
+        const int nd = lp->ndof;
+        ng = 1;
+        start[0] = 0;
+        size[0] = nd;
+        for (int j = 0; j < HS_NUM_JOINTS; j++) joint_mask[j] = 1u;
+        if (!split) return;
+        /* chain of a joint: the wrist's child it descends from (-1: wrist) */
+        int chain[HS_NUM_JOINTS];
+        for (int j = 0; j < HS_NUM_JOINTS; j++) {
+            int c = j;
+            while (c >= 0 && hs__joint_parent[c] != 0 && hs__joint_parent[c] >= 0) c = hs__joint_parent[c];
+            chain[j] = (j == 0 || c < 0) ? -1 : c;
+        }
+        int group_of_dof[HS__MAX_DOFS], chain_group[HS_NUM_JOINTS];
+        for (int j = 0; j < HS_NUM_JOINTS; j++) chain_group[j] = -1;
+        int g = 0, n = 0;
+        start[0] = 0;
+        for (int d = 0; d < nd; d++) {
+            int jd = lp->model->dofs[d].joint;
+            int c = jd < 0 ? -1 : chain[jd];
+            int want = c < 0 ? 0 : chain_group[c];
+            if (c >= 0 && want < 0) { /* a new chain starts here */
+                size[g] = d - start[g];
+                g++;
+                start[g] = d;
+                chain_group[c] = want = g;
+            }
+            if (want != g) { ng = 1; size[0] = nd; return; } /* not contiguous: keep one block */
+            group_of_dof[d] = g;
+            n++;
+        }
+        size[g] = nd - start[g];
+        ng = g + 1;
+        if (ng > 32) { ng = 1; size[0] = nd; return; }
+        for (int j = 0; j < HS_NUM_JOINTS; j++) {
+            uint32_t m = 1u;
+            for (int d = 0; d < nd; d++) {
+                int jd = lp->model->dofs[d].joint;
+                if (jd < 0) continue;
+                for (int a = j; a >= 0; a = hs__joint_parent[a])
+                    if (a == jd) { m |= 1u << group_of_dof[d]; break; }
+            }
+            joint_mask[j] = m;
+        }
+        (void)n;
+    }
+    uint32_t mask_of(const std::vector<int32_t> &joints) const {
+        uint32_t m = 1u;
+        for (int32_t j : joints) m |= joint_mask[j];
+        return ng == 1 ? 1u : m;
+    }
+};
+
 /* One data point: r = w (x - S(u; P)). Parameter blocks, in order:
- * ab (2), theta (ndof), beta (K-1, if K > 1), then, unless the model is
+ * ab (2), the theta blocks of its chains (ThetaLayout), beta (K-1, if
+ * K > 1), then, unless the model is
  * fixed (fitting), V blocks of the stencil's vertices (3K each), L blocks of
  * their joints (3K each), W blocks of the stencil's vertices (4 each). With
  * the model fixed those blocks are left out altogether rather than set
  * constant: a fit's residuals then carry 3 blocks instead of ~40. */
 class DataCost : public ceres::CostFunction {
   public:
-    DataCost(const hs__lp *lp, size_t n, int raw, const int32_t *sidx, bool model_blocks)
-        : lp_(lp), n_(n), model_blocks_(model_blocks) {
+    DataCost(const hs__lp *lp, size_t n, int raw, const int32_t *sidx, bool model_blocks, const ThetaLayout &tl)
+        : lp_(lp), n_(n), model_blocks_(model_blocks), tl_(tl) {
         map_.resize((size_t)raw);
         idx_.resize((size_t)raw);
         count_ = hs__lp_unique_stencil(raw, sidx, map_.data(), idx_.data());
@@ -82,7 +150,12 @@ class DataCost : public ceres::CostFunction {
         set_num_residuals(3);
         auto *sizes = mutable_parameter_block_sizes();
         sizes->push_back(2);
-        sizes->push_back(lp->ndof);
+        const uint32_t mask = tl.mask_of(joints_);
+        for (int g = 0; g < tl.ng; g++)
+            if (mask & (1u << g)) {
+                groups_.push_back(g);
+                sizes->push_back(tl.size[g]);
+            }
         if (lp->K > 1) sizes->push_back(lp->K - 1);
         if (!model_blocks) return;
         for (int c = 0; c < count; c++) sizes->push_back(3 * lp->K);
@@ -91,11 +164,15 @@ class DataCost : public ceres::CostFunction {
     }
     const std::vector<int32_t> &joints() const { return joints_; }
     const std::vector<int32_t> &vertices() const { return idx_; }
+    const std::vector<int> &groups() const { return groups_; }
 
     bool Evaluate(double const *const *params, double *r, double **J) const override {
-        const int K = lp_->K;
-        int off = K > 1 ? 3 : 2;
-        double *Jab = J ? J[0] : nullptr, *Jth = J ? J[1] : nullptr, *Jb = (J && K > 1) ? J[2] : nullptr;
+        const int K = lp_->K, nd = lp_->ndof, ngr = (int)groups_.size();
+        int off = 1 + ngr + (K > 1 ? 1 : 0);
+        bool anyT = false;
+        for (int q = 0; J && q < ngr; q++) anyT |= J[1 + q] != nullptr;
+        double Jfull[3 * HS__MAX_DOFS];
+        double *Jab = J ? J[0] : nullptr, *Jth = anyT ? Jfull : nullptr, *Jb = (J && K > 1) ? J[1 + ngr] : nullptr;
         double *JV[HS__LIMIT_MAX_CV], *JL[HS_NUM_JOINTS], *JW[HS__LIMIT_MAX_CV];
         bool anyV = false, anyL = false, anyW = false;
         for (int c = 0; model_blocks_ && c < count_; c++) { JV[c] = J ? J[off + c] : nullptr; anyV |= JV[c] != nullptr; }
@@ -106,6 +183,13 @@ class DataCost : public ceres::CostFunction {
         }
         hs__lp_data_residual(lp_, n_, params[0], map_.data(), count_, idx_.data(), nj_, joints_.data(), r, Jab, Jth, Jb,
                              anyV ? JV : nullptr, anyL ? JL : nullptr, anyW ? JW : nullptr);
+        if (anyT) /* the columns of this point's chains, block by block */
+            for (int q = 0; q < ngr; q++) {
+                double *Jq = J[1 + q];
+                if (!Jq) continue;
+                const int g0 = tl_.start[groups_[(size_t)q]], gs = tl_.size[groups_[(size_t)q]];
+                for (int e = 0; e < 3; e++) std::memcpy(Jq + e * gs, Jfull + e * nd + g0, sizeof(double) * (size_t)gs);
+            }
         return std::isfinite(r[0]) && std::isfinite(r[1]) && std::isfinite(r[2]);
     }
 
@@ -113,8 +197,10 @@ class DataCost : public ceres::CostFunction {
     const hs__lp *lp_;
     size_t n_;
     bool model_blocks_;
+    const ThetaLayout &tl_;
     int count_, nj_;
     std::vector<int32_t> map_, idx_, joints_;
+    std::vector<int> groups_;
 };
 
 /* A residual that is linear in its blocks: r = A x + c, with constant A given
@@ -152,24 +238,29 @@ class LinearCost : public ceres::CostFunction {
  * the joint DOFs of one frame: 2 residuals per joint DOF. */
 class PoseCost : public ceres::CostFunction {
   public:
-    explicit PoseCost(const hs__lp *lp) : lp_(lp) {
+    PoseCost(const hs__lp *lp, const ThetaLayout &tl) : lp_(lp), tl_(tl) {
         set_num_residuals(2 * lp->ndof);
-        mutable_parameter_block_sizes()->push_back(lp->ndof);
+        for (int g = 0; g < tl.ng; g++) mutable_parameter_block_sizes()->push_back(tl.size[g]);
     }
     bool Evaluate(double const *const *params, double *r, double **J) const override {
-        const double *th = params[0];
         const int nd = lp_->ndof;
-        if (J && J[0]) std::memset(J[0], 0, sizeof(double) * 2 * (size_t)nd * (size_t)nd);
-        for (int d = 0; d < nd; d++) {
-            r[2 * d] = r[2 * d + 1] = 0;
-            if (d < 6) continue; /* the global DOFs are free */
-            const hs__dof &q = lp_->model->dofs[d];
-            double v = th[d], viol = v > q.upper ? v - q.upper : (v < q.lower ? v - q.lower : 0.0);
-            r[2 * d] = lp_->w_limit * viol;
-            r[2 * d + 1] = lp_->w_pose * (v - lp_->pose_mu[d]) / lp_->pose_sigma[d];
-            if (J && J[0]) {
-                J[0][(size_t)(2 * d) * nd + d] = viol != 0.0 ? lp_->w_limit : 0.0;
-                J[0][(size_t)(2 * d + 1) * nd + d] = lp_->w_pose / lp_->pose_sigma[d];
+        for (int g = 0; g < tl_.ng; g++) {
+            const int g0 = tl_.start[g], gs = tl_.size[g];
+            const double *th = params[g];
+            double *Jg = J ? J[g] : nullptr;
+            if (Jg) std::memset(Jg, 0, sizeof(double) * 2 * (size_t)nd * (size_t)gs);
+            for (int i = 0; i < gs; i++) {
+                const int d = g0 + i;
+                r[2 * d] = r[2 * d + 1] = 0;
+                if (d < 6) continue; /* the global DOFs are free */
+                const hs__dof &q = lp_->model->dofs[d];
+                double v = th[i], viol = v > q.upper ? v - q.upper : (v < q.lower ? v - q.lower : 0.0);
+                r[2 * d] = lp_->w_limit * viol;
+                r[2 * d + 1] = lp_->w_pose * (v - lp_->pose_mu[d]) / lp_->pose_sigma[d];
+                if (Jg) {
+                    Jg[(size_t)(2 * d) * gs + i] = viol != 0.0 ? lp_->w_limit : 0.0;
+                    Jg[(size_t)(2 * d + 1) * gs + i] = lp_->w_pose / lp_->pose_sigma[d];
+                }
             }
         }
         return true;
@@ -177,6 +268,7 @@ class PoseCost : public ceres::CostFunction {
 
   private:
     const hs__lp *lp_;
+    const ThetaLayout &tl_;
 };
 
 class Callback : public ceres::EvaluationCallback {
@@ -238,27 +330,32 @@ hs_status solve(hs__lp *lp, const hs__solve_config *cfg, hs__solve_report *rep) 
     std::unique_ptr<ceres::LossFunction> loss;
     if (lp->robust_scale > 0) loss.reset(new ceres::CauchyLoss(lp->robust_scale * lp->w_data));
 
+    const bool model_fixed = (fr & (HS__FREE_BASIS | HS__FREE_JOINTS | HS__FREE_WEIGHTS)) == 0;
+    /* big problems go to iterative Schur (below), whose block-Jacobi
+     * preconditioner wants each frame's pose as one block */
+    const bool big = !model_fixed || lp->F > 4;
+    ThetaLayout tl;
+    tl.build(lp, model_fixed && !big);
     auto Vblk = [&](int i) { return lp->V + (size_t)i * 3 * K; };
     auto Lblk = [&](int m) { return lp->L + (size_t)m * 3 * K; };
     auto Wblk = [&](int i) { return lp->W + (size_t)i * 4; };
     auto Bblk = [&](int s) { return lp->beta + (size_t)s * K + 1; };
-    auto Tblk = [&](int f) { return lp->theta + (size_t)f * nd; };
+    auto Tblk = [&](int f, int g) { return lp->theta + (size_t)f * nd + tl.start[g]; };
 
     lp->need_dL = (fr & (HS__FREE_BETA | HS__FREE_JOINTS)) != 0;
     lp->need_sx = (fr & HS__FREE_WEIGHTS) != 0;
     /* ---- data term ---- */
     const bool model_free = (fr & (HS__FREE_BASIS | HS__FREE_JOINTS | HS__FREE_WEIGHTS)) != 0;
-    std::vector<int32_t> idx(HS__LIMIT_MAX_CV);
-    std::vector<double> w(HS__LIMIT_MAX_CV);
     std::vector<double *> blocks;
     for (size_t n = 0; n < lp->N; n++) {
         int f = lp->frame[n], s = lp->frame_subject[f];
-        int raw = hs__limit_stencil(lp->surf->lim, lp->face[n], lp->ab[2 * n], lp->ab[2 * n + 1], idx.data(),
-                                    w.data(), nullptr, nullptr);
-        auto *cost = new DataCost(lp, n, raw, idx.data(), model_free);
+        /* the face's control points, in the order of its stencils (no evaluation needed) */
+        int raw = 0;
+        const int32_t *cv = hs__limit_face_points(lp->surf->lim, lp->face[n], &raw);
+        auto *cost = new DataCost(lp, n, raw, cv, model_free, tl);
         blocks.clear();
         blocks.push_back(&lp->ab[2 * n]);
-        blocks.push_back(Tblk(f));
+        for (int g : cost->groups()) blocks.push_back(Tblk(f, g));
         if (K > 1) blocks.push_back(Bblk(s));
         if (model_free) {
             for (int32_t v : cost->vertices()) blocks.push_back(Vblk(v));
@@ -351,7 +448,11 @@ hs_status solve(hs__lp *lp, const hs__solve_config *cfg, hs__solve_report *rep) 
         }
     }
     if (fr & HS__FREE_THETA)
-        for (int f = 0; f < lp->F; f++) problem.AddResidualBlock(new PoseCost(lp), nullptr, Tblk(f));
+        for (int f = 0; f < lp->F; f++) {
+            std::vector<double *> bl;
+            for (int g = 0; g < tl.ng; g++) bl.push_back(Tblk(f, g));
+            problem.AddResidualBlock(new PoseCost(lp, tl), nullptr, bl);
+        }
     if (fr & HS__FREE_WEIGHTS) {
         for (int i = 0; i < nv; i++) {
             std::vector<std::vector<double>> A(1, std::vector<double>(20, 0.0));
@@ -386,7 +487,9 @@ hs_status solve(hs__lp *lp, const hs__solve_config *cfg, hs__solve_report *rep) 
 
     /* ---- what is constant ---- */
     for (int f = 0; f < lp->F; f++)
-        if (!(fr & HS__FREE_THETA)) problem.SetParameterBlockConstant(Tblk(f));
+        for (int g = 0; g < tl.ng; g++)
+            if (!(fr & HS__FREE_THETA) && problem.HasParameterBlock(Tblk(f, g)))
+                problem.SetParameterBlockConstant(Tblk(f, g));
     if (K > 1)
         for (int s = 0; s < lp->S; s++)
             if (problem.HasParameterBlock(Bblk(s)) && !(fr & HS__FREE_BETA)) problem.SetParameterBlockConstant(Bblk(s));
@@ -415,11 +518,12 @@ hs_status solve(hs__lp *lp, const hs__solve_config *cfg, hs__solve_report *rep) 
     so.function_tolerance = cfg->function_tolerance > 0 ? cfg->function_tolerance : 1e-7;
     so.parameter_tolerance = 1e-10;
     so.gradient_tolerance = 1e-12;
-    bool big = (fr & (HS__FREE_BASIS | HS__FREE_JOINTS | HS__FREE_WEIGHTS)) || lp->F > 4;
     if (fr & HS__FREE_CORR) {
         auto *ord = new ceres::ParameterBlockOrdering;
         for (size_t n = 0; n < lp->N; n++) ord->AddElementToGroup(&lp->ab[2 * n], 0);
-        for (int f = 0; f < lp->F; f++) ord->AddElementToGroup(Tblk(f), 1);
+        for (int f = 0; f < lp->F; f++)
+            for (int g = 0; g < tl.ng; g++)
+                if (problem.HasParameterBlock(Tblk(f, g))) ord->AddElementToGroup(Tblk(f, g), 1);
         if (K > 1)
             for (int s = 0; s < lp->S; s++)
                 if (problem.HasParameterBlock(Bblk(s))) ord->AddElementToGroup(Bblk(s), 1);

@@ -4,8 +4,13 @@
  * left hands) with its results, report and posed meshes; and every bad input
  * (NULLs, counts, missing or malformed frames, a frame with no hand points,
  * the wrong model for a report, an unwritable report path) gives a clear
- * error.
+ * error; and the small-problem solver (solver_small.c) minimizes the same
+ * energy as the Ceres adapter, as well.
  */
+#include "learn.h"
+#include "learn_solver.h"
+#include "learn_tables.h"
+#include "model.h"
 #include "synth.h"
 #include "test_util.h"
 
@@ -99,6 +104,97 @@ static void test_fit_right_and_left(void) {
     hs_model_destroy(m);
 }
 
+
+/* A K = 3 model over the template: the mean, a size mode and a width mode
+ * (so that beta has something to do). */
+static hs_model *three_mode_model(void) {
+    hs_model *t = NULL;
+    CHECK_OK(hs_model_create_template(&t));
+    if (!t) return NULL;
+    const int nv = t->nv, K = 3;
+    double *bv = calloc((size_t)K * 3 * nv, sizeof(double)), *bl = calloc((size_t)K * 75, sizeof(double));
+    for (int i = 0; i < nv; i++)
+        for (int e = 0; e < 3; e++) {
+            double x = t->basis_v[3 * i + e];
+            bv[3 * i + e] = x;
+            bv[3 * nv + 3 * i + e] = 0.08 * x;
+            bv[6 * nv + 3 * i + e] = e == 0 ? 0.1 * x : 0;
+        }
+    for (int j = 0; j < 75; j++) {
+        double x = t->basis_l[j];
+        bl[j] = x;
+        bl[75 + j] = 0.08 * x;
+        bl[150 + j] = j % 3 == 0 ? 0.1 * x : 0;
+    }
+    hs__model_parts p = {.nv = nv, .nf = t->nf, .K = K, .ndof = t->ndof, .faces = t->faces, .basis_v = bv,
+                         .basis_l = bl, .skin_j = t->skin_j, .skin_w = t->skin_w, .dofs = t->dofs};
+    hs_model *m = NULL;
+    CHECK_OK(hs__model_create(&p, &m));
+    free(bv); free(bl);
+    hs_model_destroy(t);
+    return m;
+}
+
+/* Both solvers from one starting point (poses alone, then poses + beta):
+ * the same initial cost (the same energy) and the same final cost (the
+ * same step rule) to 0.1 %. */
+static void test_small_solver_matches_ceres(void) {
+    hs_model *m = three_mode_model();
+    if (!m) return;
+    make_data("solver", 0);
+    hs__frames d;
+    CHECK_OK(hs__frames_alloc(&d, 2, m->ndof));
+    d.S = 1;
+    for (int f = 0; f < 2; f++) {
+        char p[600];
+        frame_path(p, sizeof p, "solver", f);
+        CHECK_OK(hs__frames_add_file(&d, m, p, 0, 400));
+    }
+    hs__tables t;
+    CHECK_OK(hs__tables_build(m, &t));
+    hs_surface *surf = NULL;
+    CHECK_OK(hs_surface_create(m, &surf));
+    double beta0[3] = {1, 0, 0};
+    hs__lp lp;
+    memset(&lp, 0, sizeof lp);
+    CHECK_OK(hs__lp_setup(&lp, m, surf, &t, &d, 3, m->basis_v, m->basis_l, m->skin_w, beta0));
+    CHECK_OK(hs__lp_init_correspondences(&lp, 1));
+    const size_t N = lp.N, nth = (size_t)lp.F * lp.ndof;
+    double *th0 = malloc(sizeof(double) * nth), *ab0 = malloc(sizeof(double) * 2 * N), b0[3];
+    int32_t *face0 = malloc(sizeof(int32_t) * N);
+    unsigned frees[2] = {HS__FREE_THETA | HS__FREE_CORR, HS__FREE_THETA | HS__FREE_BETA | HS__FREE_CORR};
+    for (int c = 0; c < 2; c++) {
+        memcpy(th0, lp.theta, sizeof(double) * nth);
+        memcpy(ab0, lp.ab, sizeof(double) * 2 * N);
+        memcpy(face0, lp.face, sizeof(int32_t) * N);
+        memcpy(b0, lp.beta, sizeof b0);
+        hs__solve_config cfg = {frees[c], 8, 1, 1e-9, NULL, NULL};
+        CHECK(hs__solve_small_applies(&lp, cfg.free));
+        hs__solve_report rc, rs;
+        CHECK_OK(hs__solve(&lp, &cfg, &rc));
+        memcpy(lp.theta, th0, sizeof(double) * nth);
+        memcpy(lp.ab, ab0, sizeof(double) * 2 * N);
+        memcpy(lp.face, face0, sizeof(int32_t) * N);
+        memcpy(lp.beta, b0, sizeof b0);
+        CHECK_OK(hs__solve_small(&lp, &cfg, &rs));
+        fprintf(stderr, "  %s: cost %.6g -> Ceres %.6g, small solver %.6g\n", c ? "poses + beta" : "poses",
+                rc.initial_cost, rc.final_cost, rs.final_cost);
+        CHECKF(fabs(rs.initial_cost - rc.initial_cost) <= 1e-9 * rc.initial_cost, "initial costs %.12g vs %.12g",
+               rs.initial_cost, rc.initial_cost);
+        CHECK(rc.final_cost < (c ? 0.99 : 0.9) * rc.initial_cost); /* the second stage starts near the optimum */
+        CHECKF(fabs(rs.final_cost - rc.final_cost) <= 1e-3 * rc.final_cost, "small solver %.8g vs Ceres %.8g",
+               rs.final_cost, rc.final_cost);
+        if (c == 1) CHECK(lp.beta[0] == 1.0 && (lp.beta[1] != 0 || lp.beta[2] != 0));
+        hs__lp_reanchor(&lp, 1);
+    }
+    free(th0); free(ab0); free(face0);
+    hs__lp_free_state(&lp);
+    hs_surface_destroy(surf);
+    hs__tables_free(&t);
+    hs__frames_free(&d);
+    hs_model_destroy(m);
+}
+
 static void test_fit_bad_inputs(void) {
     hs_model *m = NULL;
     CHECK_OK(hs_model_create_template(&m));
@@ -175,6 +271,7 @@ int main(void) {
     if (!mkdtemp(root)) return 1;
     RUN(test_fit_right_and_left);
     RUN(test_fit_bad_inputs);
+    RUN(test_small_solver_matches_ceres);
     tu_rm_rf(root);
     return test_summary();
 }
