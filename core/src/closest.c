@@ -34,7 +34,8 @@ double hs__closest_refine(const hs_surface *s, const double *P, const double x[3
         double m = fmax(fabs(step[0]), fabs(step[1]));
         if (!isfinite(m)) break;
         if (m > 0.5) { step[0] *= 0.5 / m; step[1] *= 0.5 / m; }
-        if (fmax(fabs(step[0]), fabs(step[1])) < 1e-14) break;
+        /* converged: the next point would move < 1e-9 of a triangle (picometres) */
+        if (fmax(fabs(step[0]), fabs(step[1])) < 1e-9) break;
         int accepted = 0;
         for (int tries = 0; tries < 6 && !accepted; tries++) {
             int32_t nf = f;
