@@ -40,7 +40,8 @@ static void test_rotvec_roundtrip(void) {
     }
 }
 
-static void run_ik_trials(int noisy, int use_template, double *mean_kp_mm, double *mean_angle_deg) {
+static void run_ik_trials_sigma(double noise, int use_template, double *mean_kp_mm, double *mean_angle_deg) {
+    const int noisy = noise > 0;
     hs_model *m = NULL;
     if (use_template) CHECK_OK(hs_model_create_template(&m));
     else CHECK_OK(tm_make_synthetic(1, 21, &m));
@@ -57,8 +58,8 @@ static void run_ik_trials(int noisy, int use_template, double *mean_kp_mm, doubl
         CHECK_OK(hs_model_pose(m, beta, 1, theta, m->ndof, V, nv3, kp, 75));
         for (int j = 0; j < 25; j++) present[j] = 1;
         if (noisy)
-            for (int i = 0; i < 75; i++) kp[i] += 0.010 * gauss(&rng);
-        CHECK_OK(hs_model_fit_keypoints(m, beta, 1, kp, 75, present, 25, noisy ? 0.010 : 1e-4, est, m->ndof, &rms));
+            for (int i = 0; i < 75; i++) kp[i] += noise * gauss(&rng);
+        CHECK_OK(hs_model_fit_keypoints(m, beta, 1, kp, 75, present, 25, noisy ? noise : 1e-4, est, m->ndof, &rms));
         double g[75];
         CHECK_OK(hs_model_pose(m, beta, 1, est, m->ndof, V, nv3, g, 75));
         double true_kp[75];
@@ -83,6 +84,10 @@ static void run_ik_trials(int noisy, int use_template, double *mean_kp_mm, doubl
     hs_model_destroy(m);
 }
 
+static void run_ik_trials(int noisy, int use_template, double *mean_kp_mm, double *mean_angle_deg) {
+    run_ik_trials_sigma(noisy ? 0.010 : 0, use_template, mean_kp_mm, mean_angle_deg);
+}
+
 static void test_ik_exact(void) {
     for (int t = 0; t < 2; t++) {
         double kp, ang;
@@ -101,6 +106,23 @@ static void test_ik_noisy(void) {
                 t ? "template" : "synthetic rig", kp, ang);
         CHECKF(ang <= 10.0, "mean joint angle error %.2f deg", ang);
     }
+    /* how the error grows with the noise (the figure of issue 3): with
+     * sigma = 10 mm per axis on 2-4.5 cm phalanges one keypoint's direction
+     * is uncertain by ~20 deg, and the estimate is the posterior's mode
+     * under the angle prior (a second start from mid-range changes nothing:
+     * no local minima), so ~10 deg is what the data allow; measured 5.1, 7.6
+     * and 9.7 deg at 2.5, 5 and 10 mm */
+    const double sig[3] = {0.0025, 0.005, 0.010};
+    double prev = 0, first = 0;
+    for (int i = 0; i < 3; i++) {
+        double kp, ang;
+        run_ik_trials_sigma(sig[i], 1, &kp, &ang);
+        fprintf(stderr, "  template, %.1f mm keypoint noise: mean |joint angle error| %.2f deg\n", 1e3 * sig[i], ang);
+        CHECK(ang > prev); /* more noise, more error */
+        if (i == 0) first = ang;
+        prev = ang;
+    }
+    CHECKF(first < 0.6 * prev, "2.5 mm noise %.2f deg vs 10 mm %.2f deg", first, prev);
 }
 
 static void test_ik_arguments(void) {
