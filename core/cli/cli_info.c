@@ -1,6 +1,6 @@
 /*
  * cli_info.c — `handshape info MODEL.hsm`: describe a model file: format and
- * writer versions, sizes, beta sigma per component, the mean shape's
+ * writer versions, sizes, beta sigma per component, the pose prior, the mean shape's
  * bounding box and hand length (on the Loop limit surface), and metadata.
  */
 #include "cli.h"
@@ -95,6 +95,24 @@ int cli_info(int argc, char **argv) {
            100 * (hi[0] - lo[0]), 100 * (hi[1] - lo[1]), 100 * (hi[2] - lo[2]), 100 * lo[0], 100 * lo[1],
            100 * lo[2], 100 * hi[0], 100 * hi[1], 100 * hi[2]);
     printf("    hand length, wrist joint to middle fingertip: %.1f cm\n", 100 * (hi[1] - j[1]));
+    int pn = hs_model_pose_prior_dofs(m);
+    if (pn > 0) {
+        double *pm = malloc(sizeof(double) * (size_t)pn), *pc = malloc(sizeof(double) * (size_t)pn * pn);
+        if (pm && pc && hs_model_get_pose_prior(m, pm, (size_t)pn, pc, (size_t)pn * pn) == HS_OK) {
+            double sd_lo = INFINITY, sd_hi = 0;
+            for (int i = 0; i < pn; i++) {
+                double sd = sqrt(pc[(size_t)i * pn + i]) * 180 / 3.14159265358979;
+                sd_lo = fmin(sd_lo, sd);
+                sd_hi = fmax(sd_hi, sd);
+            }
+            printf("  pose prior: learned, %d joint DOFs, standard deviations %.1f to %.1f degrees\n", pn, sd_lo,
+                   sd_hi);
+        }
+        free(pm);
+        free(pc);
+    } else {
+        printf("  pose prior: none (fits use the generic mid-range prior)\n");
+    }
     const char *meta = hs_model_metadata(m);
     printf("  metadata: %s\n", meta[0] ? meta : "(none)");
 done:

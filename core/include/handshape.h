@@ -261,6 +261,17 @@ HS_API hs_status hs_model_load_memory(const void *data, size_t size, hs_model **
  * inspection; 0 where unknown (the template, and k = 0, the mean). */
 HS_API hs_status hs_model_get_beta_sigma(const hs_model *model, double *sigma, size_t count);
 
+/* The learned pose prior (a Gaussian over the joint DOFs, pose DOFs 6 ..
+ * num_pose_dofs - 1, from the training frames' fitted poses; fits use it in
+ * place of the generic mid-range prior): the number of DOFs it covers, 0 if
+ * the model has none (the template, and models from older files). */
+HS_API int hs_model_pose_prior_dofs(const hs_model *model);
+/* Its mean (n values, radians) and covariance (n * n, row-major), n =
+ * hs_model_pose_prior_dofs; either output may be NULL. HS_ERR_OUT_OF_RANGE
+ * if the model has no pose prior. */
+HS_API hs_status hs_model_get_pose_prior(const hs_model *model, double *mean, size_t mean_count, double *cov,
+                                         size_t cov_count);
+
 /* The model's metadata (training provenance): JSON object text, or "" if
  * it has none (or model is NULL / not a live model). Owned by the model,
  * valid while it lives. */

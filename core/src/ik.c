@@ -1,10 +1,11 @@
 /*
  * ik.c — inverse kinematics from keypoints: a rigid start (Horn's absolute
  * orientation on the palm joints), then Levenberg-Marquardt on all pose DOFs
- * with soft joint limits and a Gaussian prior on each joint angle (mean: the
- * middle of its range, sigma: a quarter of the range), weighted against the
- * keypoints' noise level: it settles DOFs the keypoints do not determine and
- * keeps noisy keypoints from bending short bones wildly.
+ * with soft joint limits and a Gaussian prior on the joint angles, weighted
+ * against the keypoints' noise level: the model's learned pose prior if it
+ * has one (hs_model.pose_*), else one per angle (mean: the middle of its
+ * range, sigma: a quarter of the range). It settles DOFs the keypoints do
+ * not determine and keeps noisy keypoints from bending short bones wildly.
  */
 #include "ik.h"
 
@@ -139,10 +140,29 @@ static double ik_energy(const hs_model *m, const double *L, const double *kp, co
             }
         }
     }
-    for (int d = 6; d < nd; d++) { /* soft limits and the angle prior */
+    /* a model's learned pose prior (MAP under it: keypoint residuals in
+     * metres, so the Mahalanobis residuals are scaled by the keypoint noise) */
+    const bool learned = m->pose_n == nd - 6 && m->pose_n > 0;
+    if (learned) {
+        const int n = m->pose_n;
+        const double *W = m->pose_whiten, *mu = m->pose_mean;
+        for (int i = 0; i < n; i++) {
+            double r = 0;
+            for (int j = 0; j <= i; j++) r += W[i * n + j] * (theta[6 + j] - mu[j]);
+            r *= sigma;
+            cost += r * r;
+            if (!JtJ) continue;
+            for (int a = 0; a <= i; a++) {
+                const double ja = sigma * W[i * n + a];
+                Jtr[6 + a] += ja * r;
+                for (int b = 0; b <= a; b++) JtJ[(6 + a) * nd + 6 + b] += ja * sigma * W[i * n + b];
+            }
+        }
+    }
+    for (int d = 6; d < nd; d++) { /* soft limits and the generic angle prior */
         const hs__dof *dof = &m->dofs[d];
         double th = theta[d], viol = th > dof->upper ? th - dof->upper : (th < dof->lower ? th - dof->lower : 0);
-        double wp = sigma / (0.25 * (dof->upper - dof->lower) + 1e-3); /* metres per radian */
+        double wp = learned ? 0.0 : sigma / (0.25 * (dof->upper - dof->lower) + 1e-3); /* metres per radian */
         double rl = IK_LIMIT_WEIGHT * viol, rr = wp * (th - 0.5 * (dof->lower + dof->upper));
         cost += rl * rl + rr * rr;
         if (JtJ) {

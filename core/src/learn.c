@@ -128,12 +128,17 @@ static hs_status pca(int S, size_t D, const double *X, int K, double *basis, dou
 }
 
 /* Build the output model from a problem's unknowns. */
+/* theta: the training frames' fitted poses (F x ndof), for the pose prior. */
 static hs_status make_model(const hs_model *tmpl, int K, const double *V, const double *L, const double *W,
-                            const double *beta, int S, const char *meta, hs_model **out) {
-    const int nv = tmpl->nv;
+                            const double *beta, int S, const double *theta, int F, const char *meta,
+                            hs_model **out) {
+    const int nv = tmpl->nv, pn = tmpl->ndof - 6;
     double *w = hs__alloc((size_t)nv * 4, sizeof(double), "skin weights");
     double *sig = hs__calloc((size_t)K, sizeof(double), "beta sigma");
-    if (!w || !sig) { free(w); free(sig); return HS_ERR_NO_MEMORY; }
+    double *pmean = hs__alloc((size_t)pn + 1, sizeof(double), "pose prior");
+    double *pcov = hs__alloc((size_t)pn * pn + 1, sizeof(double), "pose prior");
+    if (!w || !sig || !pmean || !pcov) { free(w); free(sig); free(pmean); free(pcov); return HS_ERR_NO_MEMORY; }
+    if (pn > 0) hs__pose_prior_from_poses(theta, F, tmpl->ndof, pmean, pcov);
     for (int i = 0; i < nv; i++) { /* clamp and renormalize: exact partition of unity */
         double sum = 0;
         for (int s = 0; s < 4; s++) {
@@ -152,8 +157,11 @@ static hs_status make_model(const hs_model *tmpl, int K, const double *V, const 
     }
     hs__model_parts p = {.nv = nv, .nf = tmpl->nf, .K = K, .ndof = tmpl->ndof, .faces = tmpl->faces,
                          .basis_v = V, .basis_l = L, .skin_j = tmpl->skin_j, .skin_w = w, .dofs = tmpl->dofs,
-                         .beta_sigma = sig, .metadata = meta, .frames = tmpl->frames};
+                         .beta_sigma = sig, .metadata = meta, .frames = tmpl->frames,
+                         .pose_n = F >= 2 ? pn : 0, .pose_mean = pmean, .pose_cov = pcov};
     hs_status st = hs__model_create(&p, out);
+    free(pmean);
+    free(pcov);
     free(w); free(sig);
     return st;
 }
@@ -293,7 +301,7 @@ hs_status hs__learn_frames(const hs_model *tmpl, const hs__frames *d, const hs_l
     if (o.method == HS_LEARN_PCA) {
         snprintf(meta, sizeof meta, "{\"method\": \"%s\", \"components\": %d, \"subjects\": %d, \"frames\": %d, "
                  "\"points\": %zu}", mname, K, S, d->F, d->N);
-        st = make_model(tmpl, K, Vb, Lb, tmpl->skin_w, beta, S, meta, out);
+        st = make_model(tmpl, K, Vb, Lb, tmpl->skin_w, beta, S, theta, d->F, meta, out);
         goto done;
     }
 
@@ -317,7 +325,7 @@ hs_status hs__learn_frames(const hs_model *tmpl, const hs__frames *d, const hs_l
             hs__lp_get_basis(&lp, Vb, Lb);
             snprintf(meta, sizeof meta, "{\"method\": \"%s\", \"components\": %d, \"subjects\": %d, \"frames\": %d, "
                      "\"points\": %zu, \"seconds\": %.1f}", mname, K, S, d->F, d->N, hs__now() - run->t0);
-            st = make_model(tmpl, K, Vb, Lb, lp.W, lp.beta, S, meta, out);
+            st = make_model(tmpl, K, Vb, Lb, lp.W, lp.beta, S, lp.theta, d->F, meta, out);
         }
         hs__lp_free_state(&lp);
     }
@@ -329,6 +337,12 @@ done:
     return st;
 }
 
+/* Weight of a learned pose prior in fits (cost 1/2 w^2 Mahalanobis^2 next to
+ * data residuals in mm): on 5 unseen subjects x 2 frames the held-out error
+ * was lowest for w in 6..12 (docs/learning.md). */
+#ifndef HS__W_POSE_LEARNED
+#define HS__W_POSE_LEARNED 8.0
+#endif
 #ifndef HS__FIT_POSE_ROUNDS
 #define HS__FIT_POSE_ROUNDS 2
 #endif
@@ -355,6 +369,12 @@ hs_status hs__fit_frames(const hs_model *model, const hs__frames *d, hs__run *ru
         /* the shape prior: beta_k ~ N(0, 1) per mode (the model's modes are
          * scaled to the training spread), weighted by shape_prior */
         lp.w_beta *= shape_prior > 0 ? shape_prior : 1.0;
+        if (model->pose_n == model->ndof - 6 && model->pose_n > 0) {
+            lp.pose_prior_n = model->pose_n;
+            lp.pose_prior_mean = model->pose_mean;
+            lp.pose_prior_whiten = model->pose_whiten;
+            lp.w_pose_learned = HS__W_POSE_LEARNED;
+        }
         run->num_stages = 2;
         run->stage_index = 0;
         lp.init_density = 1;

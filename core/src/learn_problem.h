@@ -82,6 +82,12 @@ typedef struct hs__lp {
     const double *jr_o; /* 75 */
     const double *W_tmpl; /* nv * 4 */
     const double *pose_mu, *pose_sigma; /* ndof: the pose prior (joint DOFs only) */
+    /* a learned pose prior (the fitted model's, hs_model.pose_*) replacing
+     * the one above when pose_prior_n == ndof - 6: residuals
+     * w_pose_learned * W (theta_joint - mean), W lower triangular */
+    int pose_prior_n;
+    const double *pose_prior_mean, *pose_prior_whiten;
+    double w_pose_learned;
     const int32_t *edges; size_t n_edges; /* unique mesh edges (2 per edge), for weight smoothness */
 
     /* vertex joint lists: the joints a vertex's posed position depends on */

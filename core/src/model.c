@@ -28,7 +28,59 @@ void hs_model_destroy(hs_model *m) {
     free(m->dofs);
     free(m->beta_sigma);
     free(m->metadata);
+    free(m->pose_mean);
+    free(m->pose_cov);
+    free(m->pose_whiten);
     free(m);
+}
+
+/* Lower-triangular L with L L^T = A (n x n); 0 if A is not positive definite. */
+static int cholesky_lower(const double *A, int n, double *L) {
+    memset(L, 0, sizeof(double) * (size_t)n * n);
+    for (int j = 0; j < n; j++) {
+        double d = A[(size_t)j * n + j];
+        for (int k = 0; k < j; k++) d -= L[(size_t)j * n + k] * L[(size_t)j * n + k];
+        if (!(d > 0) || !isfinite(d)) return 0;
+        d = sqrt(d);
+        L[(size_t)j * n + j] = d;
+        for (int i = j + 1; i < n; i++) {
+            double s = A[(size_t)i * n + j];
+            for (int k = 0; k < j; k++) s -= L[(size_t)i * n + k] * L[(size_t)j * n + k];
+            L[(size_t)i * n + j] = s / d;
+        }
+    }
+    return 1;
+}
+
+/* W = L^-1 (lower triangular), by forward substitution column by column. */
+static void invert_lower(const double *L, int n, double *W) {
+    memset(W, 0, sizeof(double) * (size_t)n * n);
+    for (int c = 0; c < n; c++)
+        for (int i = c; i < n; i++) {
+            double s = i == c ? 1.0 : 0.0;
+            for (int k = c; k < i; k++) s -= L[(size_t)i * n + k] * W[(size_t)k * n + c];
+            W[(size_t)i * n + c] = s / L[(size_t)i * n + i];
+        }
+}
+
+void hs__pose_prior_from_poses(const double *theta, int F, int ndof, double *mean, double *cov) {
+    const int n = ndof - 6;
+    const double shrink = 0.2, floor2 = (2 * 3.14159265358979323846 / 180) * (2 * 3.14159265358979323846 / 180);
+    for (int i = 0; i < n; i++) {
+        double m = 0;
+        for (int f = 0; f < F; f++) m += theta[(size_t)f * ndof + 6 + i];
+        mean[i] = F > 0 ? m / F : 0;
+    }
+    for (int i = 0; i < n; i++)
+        for (int j = 0; j <= i; j++) {
+            double c = 0;
+            for (int f = 0; f < F; f++)
+                c += (theta[(size_t)f * ndof + 6 + i] - mean[i]) * (theta[(size_t)f * ndof + 6 + j] - mean[j]);
+            c = F > 1 ? c / (F - 1) : 0;
+            c *= i == j ? 1.0 : 1.0 - shrink;
+            if (i == j) c += floor2;
+            cov[(size_t)i * n + j] = cov[(size_t)j * n + i] = c;
+        }
 }
 
 /* Validate the arrays a model is made of; every message names the field and
@@ -104,6 +156,26 @@ static hs_status validate_parts(const hs__model_parts *p) {
             if (p->beta_sigma[k] < 0)
                 return hs__error(HS_ERR_OUT_OF_RANGE, "%s: beta sigma[%d] = %g is negative", fn, k, p->beta_sigma[k]);
     }
+    if (p->pose_n != 0) {
+        const int n = p->pose_n;
+        if (n != p->ndof - 6 || !p->pose_mean || !p->pose_cov)
+            return hs__error(HS_ERR_FORMAT, "%s: the pose prior has %d DOFs, the model %d joint DOFs", fn, n,
+                             p->ndof - 6);
+        HS_TRY(hs__check_finite(p->pose_mean, (size_t)n, fn, "pose prior mean"));
+        HS_TRY(hs__check_finite(p->pose_cov, (size_t)n * n, fn, "pose prior covariance"));
+        for (int i = 0; i < n; i++)
+            for (int j = 0; j < i; j++) {
+                double a = p->pose_cov[(size_t)i * n + j], b = p->pose_cov[(size_t)j * n + i];
+                if (fabs(a - b) > 1e-12 * (fabs(a) + fabs(b)) + 1e-300)
+                    return hs__error(HS_ERR_FORMAT, "%s: the pose prior covariance is not symmetric (%d, %d)", fn, i,
+                                     j);
+            }
+        double *L = hs__alloc((size_t)n * n, sizeof(double), "pose prior");
+        if (!L) return HS_ERR_NO_MEMORY;
+        int pd = cholesky_lower(p->pose_cov, n, L);
+        free(L);
+        if (!pd) return hs__error(HS_ERR_FORMAT, "%s: the pose prior covariance is not positive definite", fn);
+    }
     if (p->frames) {
         HS_TRY(hs__check_finite(p->frames, HS_NUM_JOINTS * 9, fn, "joint frames"));
         for (int j = 0; j < HS_NUM_JOINTS; j++) {
@@ -154,6 +226,24 @@ hs_status hs__model_create(const hs__model_parts *p, hs_model **out) {
      * fixed as beta varies: this keeps every derivative in beta simple. */
     if (p->frames) memcpy(m->frames, p->frames, sizeof m->frames);
     else hs__compute_rest_frames(p->basis_l, m->frames);
+    if (p->pose_n) {
+        const size_t n = (size_t)p->pose_n;
+        m->pose_mean = hs__alloc(n, sizeof(double), "pose prior");
+        m->pose_cov = hs__alloc(n * n, sizeof(double), "pose prior");
+        m->pose_whiten = hs__alloc(n * n, sizeof(double), "pose prior");
+        double *L = hs__alloc(n * n, sizeof(double), "pose prior");
+        if (!m->pose_mean || !m->pose_cov || !m->pose_whiten || !L) {
+            free(L);
+            hs_model_destroy(m);
+            return HS_ERR_NO_MEMORY;
+        }
+        memcpy(m->pose_mean, p->pose_mean, sizeof(double) * n);
+        memcpy(m->pose_cov, p->pose_cov, sizeof(double) * n * n);
+        cholesky_lower(m->pose_cov, (int)n, L); /* positive definite: validated */
+        invert_lower(L, (int)n, m->pose_whiten);
+        free(L);
+        m->pose_n = p->pose_n;
+    }
     *out = m;
     return HS_OK;
 }

@@ -46,6 +46,14 @@ struct hs_model {
     double *beta_sigma; /* K: the spread of each shape coefficient over the training
                            subjects (for +-3 sigma inspection; 0 for k = 0, the mean) */
     char *metadata;     /* NUL-terminated JSON object text (training provenance), or NULL */
+    /* a learned Gaussian prior on the joint DOFs (6 .. ndof-1), or none
+     * (pose_n = 0): mean, covariance, and its whitening W = chol(cov)^-1
+     * (lower triangular) so that |W (theta - mean)|^2 is the Mahalanobis
+     * distance. Learned from the training frames' fitted poses. */
+    int pose_n;          /* 0 or ndof - 6 */
+    double *pose_mean;   /* pose_n */
+    double *pose_cov;    /* pose_n * pose_n, row-major */
+    double *pose_whiten; /* pose_n * pose_n, row-major, lower triangular */
 };
 
 #define HS__MAX_MODEL_VERTICES 200000
@@ -63,7 +71,16 @@ typedef struct hs__model_parts {
     const char *metadata;     /* JSON object text, or NULL */
     const double *frames;     /* 25 rest frames (row-major 3x3), or NULL to derive them
                                  from the mean skeleton (basis_l's first component) */
+    int pose_n;               /* 0, or ndof - 6 with: */
+    const double *pose_mean;  /* pose_n values */
+    const double *pose_cov;   /* pose_n * pose_n: symmetric positive definite */
 } hs__model_parts;
+
+/* The pose prior of a model from poses (F x ndof): mean and covariance of the
+ * joint DOFs, shrunk towards its diagonal (with few frames) and floored at
+ * (2 degrees)^2, so it is always positive definite. mean / cov receive
+ * ndof - 6 and (ndof - 6)^2 values. */
+void hs__pose_prior_from_poses(const double *theta, int F, int ndof, double *mean, double *cov);
 
 /* Validate every count, index and value of the parts, then build a model. */
 hs_status hs__model_create(const hs__model_parts *parts, hs_model **out);

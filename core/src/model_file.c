@@ -62,13 +62,15 @@ uint64_t hs__hsm_checksum(const uint8_t *data, size_t size) {
 
 /* ---- sections ------------------------------------------------------------ */
 
-enum { S_TOPO, S_BASV, S_BASL, S_SKIN, S_FRAM, S_DOFS, S_BSIG, S_META, S_COUNT };
-static const char section_tags[S_COUNT][5] = {"TOPO", "BASV", "BASL", "SKIN", "FRAM", "DOFS", "BSIG", "META"};
-static const bool section_required[S_COUNT] = {true, true, true, true, true, true, false, false};
+enum { S_TOPO, S_BASV, S_BASL, S_SKIN, S_FRAM, S_DOFS, S_BSIG, S_POSE, S_META, S_COUNT };
+static const char section_tags[S_COUNT][5] = {"TOPO", "BASV", "BASL", "SKIN", "FRAM", "DOFS", "BSIG", "POSE", "META"};
+/* POSE (the learned pose prior) is newer than the format's first files:
+ * optional, and skipped by readers that predate it (unknown tags are) */
+static const bool section_required[S_COUNT] = {true, true, true, true, true, true, false, false, false};
 
 /* Byte sizes of the sections of a model with these counts (uint64: no
  * overflow for any count below 2^32). */
-static void section_sizes(uint64_t nv, uint64_t nf, uint64_t K, uint64_t ndof, uint64_t meta,
+static void section_sizes(uint64_t nv, uint64_t nf, uint64_t K, uint64_t ndof, uint64_t pose_n, uint64_t meta,
                           uint64_t *size) {
     size[S_TOPO] = 8 + 12 * nf;
     size[S_BASV] = 8 + 24 * K * nv;
@@ -77,6 +79,7 @@ static void section_sizes(uint64_t nv, uint64_t nf, uint64_t K, uint64_t ndof, u
     size[S_FRAM] = 8 + 8 * 9 * HS_NUM_JOINTS;
     size[S_DOFS] = 8 + (uint64_t)HS__HSM_DOF_RECORD * ndof;
     size[S_BSIG] = 8 + 8 * K;
+    size[S_POSE] = 8 + 8 * pose_n + 8 * pose_n * pose_n;
     size[S_META] = meta;
 }
 
@@ -107,7 +110,8 @@ static hs_status plan(const hs_model *m, const char *fn, uint64_t *offset, uint6
                          HS__HSM_MAX_META);
     if (!metadata_ok(m->metadata, meta, why, sizeof why))
         return hs__error(HS_ERR_INVALID_ARGUMENT, "%s: the model's metadata %s", fn, why);
-    section_sizes((uint64_t)m->nv, (uint64_t)m->nf, (uint64_t)m->K, (uint64_t)m->ndof, meta, size);
+    section_sizes((uint64_t)m->nv, (uint64_t)m->nf, (uint64_t)m->K, (uint64_t)m->ndof, (uint64_t)m->pose_n, meta,
+                  size);
     uint64_t at = HS__HSM_HEADER_SIZE + (uint64_t)HS__HSM_ENTRY_SIZE * S_COUNT;
     for (int s = 0; s < S_COUNT; s++) {
         at = align8(at);
@@ -178,6 +182,11 @@ static void serialize(const hs_model *m, const uint64_t *offset, const uint64_t 
     p = out + offset[S_BSIG];
     hs__put_le32(p, (uint32_t)K);
     for (size_t k = 0; k < K; k++) put_f64(p + 8 + 8 * k, m->beta_sigma[k]);
+    p = out + offset[S_POSE];
+    const size_t pn = (size_t)m->pose_n;
+    hs__put_le32(p, (uint32_t)pn);
+    for (size_t i = 0; i < pn; i++) put_f64(p + 8 + 8 * i, m->pose_mean[i]);
+    for (size_t i = 0; i < pn * pn; i++) put_f64(p + 8 + 8 * pn + 8 * i, m->pose_cov[i]);
     if (size[S_META]) memcpy(out + offset[S_META], m->metadata, (size_t)size[S_META]);
     hs__put_le64(out + HS__HSM_OFF_CHECKSUM, hs__hsm_checksum(out, (size_t)total));
 }
@@ -270,7 +279,7 @@ typedef struct section { const uint8_t *p; uint64_t size; bool present; } sectio
 /* Decoded arrays, freed together. */
 typedef struct decoded {
     int32_t *faces, *skin_j;
-    double *basis_v, *basis_l, *skin_w, *sigma;
+    double *basis_v, *basis_l, *skin_w, *sigma, *pose_mean, *pose_cov;
     hs__dof *dofs;
     char *meta;
 } decoded;
@@ -278,6 +287,7 @@ typedef struct decoded {
 static void decoded_free(decoded *x) {
     free(x->faces); free(x->skin_j); free(x->basis_v); free(x->basis_l);
     free(x->skin_w); free(x->sigma); free(x->dofs); free(x->meta);
+    free(x->pose_mean); free(x->pose_cov);
 }
 
 static hs_status parse(const uint8_t *d, size_t n, const char *fn, const char *src, hs_model **out) {
@@ -373,16 +383,22 @@ static hs_status parse(const uint8_t *d, size_t n, const char *fn, const char *s
     if (sec[S_BSIG].present && (hs__le32(sec[S_BSIG].p) != K || hs__le32(sec[S_BSIG].p + 4) != 0))
         FAIL(HS_ERR_FORMAT, "section BSIG: count %u / reserved %u are not K = %u / 0", hs__le32(sec[S_BSIG].p),
              hs__le32(sec[S_BSIG].p + 4), K);
+    uint32_t pose_n = sec[S_POSE].present ? hs__le32(sec[S_POSE].p) : 0;
+    if (pose_n > HS__MAX_DOFS) /* before its size is computed from it */
+        FAIL(HS_ERR_OUT_OF_RANGE, "section POSE: count %u is more than %d", pose_n, HS__MAX_DOFS);
     uint64_t meta = sec[S_META].present ? sec[S_META].size : 0;
     if (meta > HS__HSM_MAX_META)
         FAIL(HS_ERR_OUT_OF_RANGE, "section META: %llu bytes, more than the %u allowed", (unsigned long long)meta,
              HS__HSM_MAX_META);
     uint64_t want[S_COUNT];
-    section_sizes(nv, nf, K, ndof, meta, want);
+    section_sizes(nv, nf, K, ndof, pose_n, meta, want);
     for (int s = 0; s < S_META; s++)
         if (sec[s].present && sec[s].size != want[s])
             FAIL(HS_ERR_FORMAT, "section %s: %llu bytes, but its counts (nv = %u, nf = %u, K = %u, DOFs = %u) need %llu",
                  section_tags[s], (unsigned long long)sec[s].size, nv, nf, K, ndof, (unsigned long long)want[s]);
+    if (sec[S_POSE].present && ((pose_n != 0 && pose_n != ndof - 6) || hs__le32(sec[S_POSE].p + 4) != 0))
+        FAIL(HS_ERR_FORMAT, "section POSE: count %u / reserved %u are not 0 or %u joint DOFs / 0", pose_n,
+             hs__le32(sec[S_POSE].p + 4), ndof - 6);
     char why[256];
     if (!metadata_ok((const char *)sec[S_META].p, (size_t)meta, why, sizeof why))
         FAIL(HS_ERR_FORMAT, "section META: the metadata %s", why);
@@ -412,7 +428,12 @@ static hs_status parse(const uint8_t *d, size_t n, const char *fn, const char *s
     x.sigma = hs__calloc(Ks, sizeof(double), "beta sigma");
     x.dofs = hs__calloc(ndof, sizeof(hs__dof), "pose DOFs");
     x.meta = meta ? hs__alloc((size_t)meta + 1, 1, "model metadata") : NULL;
-    if (!x.faces || !x.basis_v || !x.basis_l || !x.skin_j || !x.skin_w || !x.sigma || !x.dofs || (meta && !x.meta)) {
+    if (pose_n) {
+        x.pose_mean = hs__alloc(pose_n, sizeof(double), "pose prior");
+        x.pose_cov = hs__alloc((size_t)pose_n * pose_n, sizeof(double), "pose prior");
+    }
+    if (!x.faces || !x.basis_v || !x.basis_l || !x.skin_j || !x.skin_w || !x.sigma || !x.dofs || (meta && !x.meta) ||
+        (pose_n && (!x.pose_mean || !x.pose_cov))) {
         decoded_free(&x);
         return HS_ERR_NO_MEMORY;
     }
@@ -441,13 +462,17 @@ static hs_status parse(const uint8_t *d, size_t n, const char *fn, const char *s
     }
     if (sec[S_BSIG].present)
         for (size_t k = 0; k < Ks; k++) x.sigma[k] = get_f64(sec[S_BSIG].p + 8 + 8 * k);
+    for (size_t i = 0; i < pose_n; i++) x.pose_mean[i] = get_f64(sec[S_POSE].p + 8 + 8 * i);
+    for (size_t i = 0; i < (size_t)pose_n * pose_n; i++)
+        x.pose_cov[i] = get_f64(sec[S_POSE].p + 8 + 8 * (size_t)pose_n + 8 * i);
     if (meta) {
         memcpy(x.meta, sec[S_META].p, (size_t)meta);
         x.meta[meta] = 0;
     }
     hs__model_parts parts = {.nv = (int)nv, .nf = (int)nf, .K = (int)K, .ndof = (int)ndof, .faces = x.faces,
                              .basis_v = x.basis_v, .basis_l = x.basis_l, .skin_j = x.skin_j, .skin_w = x.skin_w,
-                             .dofs = x.dofs, .beta_sigma = x.sigma, .metadata = x.meta, .frames = frames};
+                             .dofs = x.dofs, .beta_sigma = x.sigma, .metadata = x.meta, .frames = frames,
+                             .pose_n = (int)pose_n, .pose_mean = x.pose_mean, .pose_cov = x.pose_cov};
     hs_status st = hs__model_create(&parts, out);
     decoded_free(&x);
     if (st != HS_OK && st != HS_ERR_NO_MEMORY) {
@@ -526,6 +551,24 @@ hs_status hs_model_get_beta_sigma(const hs_model *m, double *sigma, size_t count
     HS_TRY(hs__check_ptr(sigma, fn, "sigma"));
     HS_TRY(hs__check_count(count, (size_t)m->K, fn, "sigma"));
     memcpy(sigma, m->beta_sigma, sizeof(double) * (size_t)m->K);
+    hs__clear_error();
+    return HS_OK;
+}
+
+int hs_model_pose_prior_dofs(const hs_model *m) {
+    return m && m->magic == HS__MODEL_MAGIC ? m->pose_n : 0;
+}
+
+hs_status hs_model_get_pose_prior(const hs_model *m, double *mean, size_t mean_count, double *cov,
+                                  size_t cov_count) {
+    const char *fn = "hs_model_get_pose_prior";
+    HS_TRY(hs__model_check(m, fn));
+    if (m->pose_n == 0) return hs__error(HS_ERR_OUT_OF_RANGE, "%s: the model has no pose prior", fn);
+    const size_t n = (size_t)m->pose_n;
+    if (mean) HS_TRY(hs__check_count(mean_count, n, fn, "mean"));
+    if (cov) HS_TRY(hs__check_count(cov_count, n * n, fn, "cov"));
+    if (mean) memcpy(mean, m->pose_mean, sizeof(double) * n);
+    if (cov) memcpy(cov, m->pose_cov, sizeof(double) * n * n);
     hs__clear_error();
     return HS_OK;
 }

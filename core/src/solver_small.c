@@ -14,7 +14,8 @@
  * docs/benchmarks.md). hs__lp_solve picks this solver or Ceres.
  *
  * Conventions follow Ceres' so that both minimize the same function with
- * the same step rule: cost = 1/2 sum rho(|r|^2) + 1/2 |priors|^2 with
+ * the same step rule: cost = 1/2 sum rho(|r|^2) + 1/2 |priors|^2 (joint
+ * limits; the pose prior, learned and dense or per DOF; beta) with
  * rho the Cauchy kernel of scale robust_scale * w_data; the robust kernel
  * scales residual and Jacobian by sqrt(rho') (Ceres' corrector when
  * rho'' < 0, which holds for Cauchy); damping mu * clamp(diag(J^T J),
@@ -168,6 +169,28 @@ static double priors(small_ws *w, int with_jacobians) {
     hs__lp *lp = w->lp;
     const int nd = lp->ndof, K = lp->K;
     double cost = 0;
+    const int learned = lp->pose_prior_n == nd - 6 && lp->pose_prior_n > 0;
+    if ((w->free & HS__FREE_THETA) && learned) /* the learned prior: dense lower-triangular rows */
+        for (int f = 0; f < lp->F; f++) {
+            const double *th = lp->theta + (size_t)f * nd + 6, *W = lp->pose_prior_whiten, *mu = lp->pose_prior_mean;
+            const int n = lp->pose_prior_n;
+            const double wl = lp->w_pose_learned;
+            for (int i = 0; i < n; i++) {
+                double r = 0;
+                for (int j = 0; j <= i; j++) r += W[i * n + j] * (th[j] - mu[j]);
+                r *= wl;
+                cost += 0.5 * r * r;
+                if (!with_jacobians) continue;
+                for (int a = 0; a <= i; a++) {
+                    const int ca = theta_col(w, f, 6 + a);
+                    const double ja = wl * W[i * n + a];
+                    w->g[ca] += ja * r;
+                    w->gfull[ca] += ja * r;
+                    w->Df[ca] += ja * ja;
+                    for (int b = 0; b <= a; b++) w->H[(size_t)ca * w->nf + theta_col(w, f, 6 + b)] += ja * wl * W[i * n + b];
+                }
+            }
+        }
     if (w->free & HS__FREE_THETA)
         for (int f = 0; f < lp->F; f++)
             for (int d = 6; d < nd; d++) {
@@ -175,7 +198,8 @@ static double priors(small_ws *w, int with_jacobians) {
                 const double v = lp->theta[(size_t)f * nd + d];
                 const double viol = v > q->upper ? v - q->upper : (v < q->lower ? v - q->lower : 0.0);
                 const double r1 = lp->w_limit * viol, j1 = viol != 0.0 ? lp->w_limit : 0.0;
-                const double r2 = lp->w_pose * (v - lp->pose_mu[d]) / lp->pose_sigma[d], j2 = lp->w_pose / lp->pose_sigma[d];
+                const double r2 = learned ? 0.0 : lp->w_pose * (v - lp->pose_mu[d]) / lp->pose_sigma[d];
+                const double j2 = learned ? 0.0 : lp->w_pose / lp->pose_sigma[d];
                 cost += 0.5 * (r1 * r1 + r2 * r2);
                 if (with_jacobians) {
                     const int c = theta_col(w, f, d);
@@ -386,6 +410,22 @@ static double prior_decrease(small_ws *w) {
     hs__lp *lp = w->lp;
     const int nd = lp->ndof, K = lp->K;
     double dec = 0;
+    const int learned = lp->pose_prior_n == nd - 6 && lp->pose_prior_n > 0;
+    if ((w->free & HS__FREE_THETA) && learned)
+        for (int f = 0; f < lp->F; f++) {
+            const double *th = lp->theta + (size_t)f * nd + 6, *W = lp->pose_prior_whiten, *mu = lp->pose_prior_mean;
+            const int n = lp->pose_prior_n;
+            for (int i = 0; i < n; i++) {
+                double r = 0, jd = 0;
+                for (int j = 0; j <= i; j++) {
+                    r += W[i * n + j] * (th[j] - mu[j]);
+                    jd += W[i * n + j] * w->df[theta_col(w, f, 6 + j)];
+                }
+                r *= lp->w_pose_learned;
+                jd *= lp->w_pose_learned;
+                dec -= r * jd + 0.5 * jd * jd;
+            }
+        }
     if (w->free & HS__FREE_THETA)
         for (int f = 0; f < lp->F; f++)
             for (int d = 6; d < nd; d++) {
@@ -393,7 +433,8 @@ static double prior_decrease(small_ws *w) {
                 const double v = lp->theta[(size_t)f * nd + d];
                 const double viol = v > q->upper ? v - q->upper : (v < q->lower ? v - q->lower : 0.0);
                 const double r1 = lp->w_limit * viol, j1 = viol != 0.0 ? lp->w_limit : 0.0;
-                const double r2 = lp->w_pose * (v - lp->pose_mu[d]) / lp->pose_sigma[d], j2 = lp->w_pose / lp->pose_sigma[d];
+                const double r2 = learned ? 0.0 : lp->w_pose * (v - lp->pose_mu[d]) / lp->pose_sigma[d];
+                const double j2 = learned ? 0.0 : lp->w_pose / lp->pose_sigma[d];
                 const double dd = w->df[theta_col(w, f, d)];
                 dec -= (r1 * j1 + r2 * j2) * dd + 0.5 * (j1 * j1 + j2 * j2) * dd * dd;
             }

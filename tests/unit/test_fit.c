@@ -126,8 +126,20 @@ static hs_model *three_mode_model(void) {
         bl[75 + j] = 0.08 * x;
         bl[150 + j] = j % 3 == 0 ? 0.1 * x : 0;
     }
+    /* and a learned-style pose prior (from random poses), so that both
+     * solvers also agree on its dense terms */
+    enum { FR = 30 };
+    double th[FR * HS__MAX_DOFS], mean[HS__MAX_DOFS], cov[HS__MAX_DOFS * HS__MAX_DOFS];
+    tu_rng rng = {5};
+    for (int f = 0; f < FR; f++)
+        for (int d = 0; d < t->ndof; d++) {
+            const hs__dof *q = &t->dofs[d];
+            th[f * t->ndof + d] = d < 6 ? 0 : q->lower + (q->upper - q->lower) * (0.2 + 0.6 * tu_uniform(&rng));
+        }
+    hs__pose_prior_from_poses(th, FR, t->ndof, mean, cov);
     hs__model_parts p = {.nv = nv, .nf = t->nf, .K = K, .ndof = t->ndof, .faces = t->faces, .basis_v = bv,
-                         .basis_l = bl, .skin_j = t->skin_j, .skin_w = t->skin_w, .dofs = t->dofs};
+                         .basis_l = bl, .skin_j = t->skin_j, .skin_w = t->skin_w, .dofs = t->dofs,
+                         .pose_n = t->ndof - 6, .pose_mean = mean, .pose_cov = cov};
     hs_model *m = NULL;
     CHECK_OK(hs__model_create(&p, &m));
     free(bv); free(bl);
@@ -158,6 +170,10 @@ static void test_small_solver_matches_ceres(void) {
     hs__lp lp;
     memset(&lp, 0, sizeof lp);
     CHECK_OK(hs__lp_setup(&lp, m, surf, &t, &d, 3, m->basis_v, m->basis_l, m->skin_w, beta0));
+    lp.pose_prior_n = m->pose_n; /* as hs__fit_frames sets it */
+    lp.pose_prior_mean = m->pose_mean;
+    lp.pose_prior_whiten = m->pose_whiten;
+    lp.w_pose_learned = 8;
     CHECK_OK(hs__lp_init_correspondences(&lp, 1));
     const size_t N = lp.N, nth = (size_t)lp.F * lp.ndof;
     double *th0 = malloc(sizeof(double) * nth), *ab0 = malloc(sizeof(double) * 2 * N), b0[3];

@@ -21,16 +21,21 @@
 static hs_model *g_template, *g_k3;
 static char g_dir[64];
 
-/* A K = 3 synthetic model with beta sigma and metadata. */
+/* A K = 3 synthetic model with beta sigma, a pose prior and metadata. */
 static hs_model *make_k3(void) {
     hs_model *base = NULL;
     if (tm_make_synthetic(3, 12345, &base) != HS_OK) return NULL;
     double sigma[3] = {0, 0.75, 0.125};
+    enum { FR = 40 };
+    double th[FR * HS__MAX_DOFS], mean[HS__MAX_DOFS], cov[HS__MAX_DOFS * HS__MAX_DOFS];
+    tu_rng rng = {99};
+    for (int f = 0; f < FR; f++) tm_random_pose(base, &rng, th + (size_t)f * base->ndof);
+    hs__pose_prior_from_poses(th, FR, base->ndof, mean, cov);
     hs__model_parts p = {.nv = base->nv, .nf = base->nf, .K = base->K, .ndof = base->ndof, .faces = base->faces,
                          .basis_v = base->basis_v, .basis_l = base->basis_l, .skin_j = base->skin_j,
                          .skin_w = base->skin_w, .dofs = base->dofs, .beta_sigma = sigma,
                          .metadata = "{\"subjects\": 12, \"frames\": [1, 2], \"note\": \"caf\\u00e9\"}",
-                         .frames = base->frames};
+                         .frames = base->frames, .pose_n = base->ndof - 6, .pose_mean = mean, .pose_cov = cov};
     hs_model *m = NULL;
     hs_status st = hs__model_create(&p, &m);
     hs_model_destroy(base);
@@ -89,6 +94,13 @@ static void check_models_equal(const hs_model *a, const hs_model *b) {
                "DOF %d differs", d);
     }
     CHECK(!strcmp(hs_model_metadata(a), hs_model_metadata(b)));
+    CHECK(a->pose_n == b->pose_n);
+    if (a->pose_n == b->pose_n && a->pose_n) {
+        const size_t n = (size_t)a->pose_n;
+        CHECK(bits_equal(a->pose_mean, b->pose_mean, n));
+        CHECK(bits_equal(a->pose_cov, b->pose_cov, n * n));
+        CHECK(bits_equal(a->pose_whiten, b->pose_whiten, n * n));
+    }
 }
 
 /* Locates a section in a saved file; returns its table entry offset. */
@@ -425,16 +437,72 @@ static void test_invalid_content(void) {
     free(orig);
 }
 
-/* A file with a 9th, unknown section (and BSIG / META renamed to unknown
+
+/* The pose prior section: its count must match the joint DOFs, its
+ * covariance be symmetric and positive definite; a model without one saves
+ * an empty POSE section. */
+static void test_pose_prior_section(void) {
+    CHECK(g_k3->pose_n == g_k3->ndof - 6 && g_template->pose_n == 0);
+    /* the whitening inverts the covariance's Cholesky factor: W C W^T = I */
+    const int n = g_k3->pose_n;
+    double worst = 0;
+    for (int i = 0; i < n; i++)
+        for (int j = 0; j < n; j++) {
+            double s = 0;
+            for (int a = 0; a < n; a++)
+                for (int b = 0; b < n; b++)
+                    s += g_k3->pose_whiten[i * n + a] * g_k3->pose_cov[a * n + b] * g_k3->pose_whiten[j * n + b];
+            worst = fmax(worst, fabs(s - (i == j)));
+        }
+    CHECKF(worst < 1e-9, "W C W^T differs from I by %.3g", worst);
+    size_t sz;
+    uint8_t *orig = save_mem(g_k3, &sz);
+    uint64_t off = 0, len = 0;
+    CHECK(find_section(orig, "POSE", &off, &len) && len == 8 + 8 * (uint64_t)n + 8 * (uint64_t)n * n);
+    uint8_t *b = malloc(sz);
+    hs_model *l = NULL;
+    /* a count that is not the model's joint DOFs */
+    memcpy(b, orig, sz);
+    hs__put_le32(b + off, 3);
+    reseal(b, sz);
+    CHECK_ERR(hs_model_load_memory(b, sz, &l), HS_ERR_FORMAT);
+    CHECK(strstr(hs_last_error(), "section POSE") != NULL);
+    /* a negative variance: not positive definite */
+    memcpy(b, orig, sz);
+    double neg = -1e-3;
+    uint64_t u;
+    memcpy(&u, &neg, 8);
+    hs__put_le64(b + off + 8 + 8 * (uint64_t)n + 8 * (uint64_t)(2 * n + 2), u);
+    reseal(b, sz);
+    CHECK_ERR(hs_model_load_memory(b, sz, &l), HS_ERR_FORMAT);
+    CHECK(strstr(hs_last_error(), "not positive definite") != NULL);
+    /* an asymmetric covariance */
+    memcpy(b, orig, sz);
+    double one = 1e-2;
+    memcpy(&u, &one, 8);
+    hs__put_le64(b + off + 8 + 8 * (uint64_t)n + 8 * (uint64_t)(1 * n + 0), u);
+    reseal(b, sz);
+    CHECK_ERR(hs_model_load_memory(b, sz, &l), HS_ERR_FORMAT);
+    CHECK(strstr(hs_last_error(), "not symmetric") != NULL);
+    free(b);
+    free(orig);
+    /* no prior: an empty section */
+    orig = save_mem(g_template, &sz);
+    CHECK(find_section(orig, "POSE", &off, &len) && len == 8 && hs__le32(orig + off) == 0);
+    free(orig);
+}
+
+/* A file with one more, unknown section (and BSIG / META renamed to unknown
  * tags) loads, skipping them; re-saving gives the standard file. */
 static void test_unknown_sections(void) {
     size_t n;
     uint8_t *orig = save_mem(g_k3, &n);
-    size_t table = HS__HSM_HEADER_SIZE + HS__HSM_ENTRY_SIZE * 8, m = n + HS__HSM_ENTRY_SIZE + 16;
+    const uint32_t ns = hs__le32(orig + HS__HSM_OFF_COUNT);
+    size_t table = HS__HSM_HEADER_SIZE + HS__HSM_ENTRY_SIZE * (size_t)ns, m = n + HS__HSM_ENTRY_SIZE + 16;
     uint8_t *b = calloc(1, m);
     memcpy(b, orig, table);
     memcpy(b + table + HS__HSM_ENTRY_SIZE, orig + table, n - table);
-    for (int i = 0; i < 8; i++) {
+    for (uint32_t i = 0; i < ns; i++) {
         uint8_t *e = b + HS__HSM_HEADER_SIZE + HS__HSM_ENTRY_SIZE * i;
         hs__put_le64(e + 8, hs__le64(e + 8) + HS__HSM_ENTRY_SIZE);
     }
@@ -443,7 +511,7 @@ static void test_unknown_sections(void) {
     hs__put_le64(x + 8, n + HS__HSM_ENTRY_SIZE);
     hs__put_le64(x + 16, 16);
     memcpy(b + n + HS__HSM_ENTRY_SIZE, "future data!!!!!", 16);
-    hs__put_le32(b + HS__HSM_OFF_COUNT, 9);
+    hs__put_le32(b + HS__HSM_OFF_COUNT, ns + 1);
     hs__put_le64(b + HS__HSM_OFF_SIZE, m);
     reseal(b, m);
     hs_model *l = NULL;
@@ -678,6 +746,7 @@ int main(void) {
     RUN(test_section_table);
     RUN(test_invalid_content);
     RUN(test_unknown_sections);
+    RUN(test_pose_prior_section);
     RUN(test_atomic_save);
     RUN(test_load_errors);
     RUN(test_api_arguments);
