@@ -5,10 +5,11 @@
  * so that speed is never bought with accuracy unnoticed.
  *
  *   build/bench_fit [--model M.hsm] [--data DIR] [--subjects 3] [--frames 2] [--reps 5]
- *                   [--iterations I] [--threads T]
+ *                   [--iterations I] [--threads T] [--first-subject 1000]
  * Without --model, a K = 6 model is learned once (joint, 10 subjects x 3
  * frames) into DIR/model_k6.hsm; test subjects are synthesized into DIR/test
- * (first subject 1000, never used for learning). DIR defaults to
+ * (first subject 1000, never used for learning; another --first-subject in
+ * another DIR gives a validation set for tuning). DIR defaults to
  * /tmp/hs_bench_fit.
  */
 #include "bench_util.h"
@@ -54,7 +55,7 @@ static int count_iterations(void *user, const hs_progress *p) {
 
 int main(int argc, char **argv) {
     const char *model_path = NULL, *data = "/tmp/hs_bench_fit";
-    int subjects = 3, frames = 2, reps = 5, iterations = 0, threads = 1;
+    int subjects = 3, frames = 2, reps = 5, iterations = 0, threads = 1, first = 1000;
     for (int i = 1; i < argc; i++) {
         if (!strcmp(argv[i], "--model") && i + 1 < argc) model_path = argv[++i];
         else if (!strcmp(argv[i], "--data") && i + 1 < argc) data = argv[++i];
@@ -63,6 +64,7 @@ int main(int argc, char **argv) {
         else if (!strcmp(argv[i], "--reps") && i + 1 < argc) reps = atoi(argv[++i]);
         else if (!strcmp(argv[i], "--iterations") && i + 1 < argc) iterations = atoi(argv[++i]);
         else if (!strcmp(argv[i], "--threads") && i + 1 < argc) threads = atoi(argv[++i]);
+        else if (!strcmp(argv[i], "--first-subject") && i + 1 < argc) first = atoi(argv[++i]);
         else { fprintf(stderr, "usage: see the comment at the top of bench/bench_fit.c\n"); return 2; }
     }
     if (reps < 1) reps = 1;
@@ -91,7 +93,7 @@ int main(int argc, char **argv) {
             hs_dataset_destroy(ds);
         }
     }
-    synth(test, subjects, frames, 1000);
+    synth(test, subjects, frames, first);
     hs_model *model = NULL;
     if (hs_model_load(model_path, &model) != HS_OK) die(model_path);
     hs_dataset *ds = NULL;

@@ -338,10 +338,11 @@ done:
 }
 
 /* Weight of a learned pose prior in fits (cost 1/2 w^2 Mahalanobis^2 next to
- * data residuals in mm): on 5 unseen subjects x 2 frames the held-out error
- * was lowest for w in 6..12 (docs/learning.md). */
+ * data residuals in mm), chosen on a validation set of unseen subjects (not
+ * the test subjects): held-out error 1.53 / 1.55 / 1.58 / 1.61 mm for w = 4 /
+ * 6 / 8 / 10, and higher below 4 and above 12 (docs/learning.md). */
 #ifndef HS__W_POSE_LEARNED
-#define HS__W_POSE_LEARNED 8.0
+#define HS__W_POSE_LEARNED 6.0
 #endif
 #ifndef HS__FIT_POSE_ROUNDS
 #define HS__FIT_POSE_ROUNDS 2
