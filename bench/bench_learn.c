@@ -77,7 +77,8 @@ static void evaluate(const hs_model *model, const hs_model *tmpl, const hs_datas
         hs__frames_alloc(&d, frames, model->ndof);
         d.S = 1;
         for (int f = 0; f < frames && f < hs_dataset_num_frames(test, s); f++)
-            if (hs__frames_add_file(&d, tmpl, hs_dataset_frame_path(test, s, f), 0, points) != HS_OK) {
+            /* initialized like hs_fit_frames: IK on the fitted model (its skeleton and pose prior) */
+            if (hs__frames_add_file(&d, model, hs_dataset_frame_path(test, s, f), 0, points) != HS_OK) {
                 fprintf(stderr, "load: %s\n", hs_last_error());
                 exit(1);
             }
