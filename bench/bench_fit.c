@@ -14,7 +14,11 @@
  */
 #include "bench_util.h"
 #include "handshape.h"
+#include "model.h"
+#include "pose.h"
 
+#include <jansson.h>
+#include <math.h>
 #include <sys/stat.h>
 
 /* CPU time of the process: with threads = 1 it tells the work apart from
@@ -45,6 +49,43 @@ static void synth(const char *dir, int subjects, int frames, int first) {
     o.frames_per_subject = frames;
     o.first_subject = first;
     if (hs_synth_dataset(dir, &o, NULL, NULL) != HS_OK) die(dir);
+}
+
+/* The frame's true pose (ground_truth.pose.theta); 0 if absent. */
+static int true_pose(const char *json_path, double *theta, int nd) {
+    json_t *root = json_load_file(json_path, 0, NULL);
+    json_t *t = json_object_get(json_object_get(json_object_get(root, "ground_truth"), "pose"), "theta");
+    int ok = json_is_array(t) && (int)json_array_size(t) == nd;
+    for (int d = 0; ok && d < nd; d++) theta[d] = json_number_value(json_array_get(t, (size_t)d));
+    json_decref(root);
+    return ok;
+}
+
+/* Mean |angle error| over the joint DOFs except twists (unobservable from
+ * keypoints of a straight finger), radians; sums into *sum, *count. */
+static void angle_error(const hs_model *m, const double *a, const double *b, double *sum, int *count) {
+    for (int d = 6; d < m->ndof; d++) {
+        if (m->dofs[d].axis == 2) continue;
+        *sum += fabs(a[d] - b[d]);
+        ++*count;
+    }
+}
+
+/* IK from a frame's noisy keypoints with the mean shape. */
+static int ik_pose(const hs_model *m, const char *json_path, double *theta) {
+    hs_scan *scan = NULL;
+    hs_scan_options so;
+    memset(&so, 0, sizeof so);
+    so.size = sizeof so;
+    so.max_points = 100;
+    if (hs_scan_load(json_path, &so, &scan) != HS_OK) return 0;
+    double kp[75], beta[HS__MAX_COMPONENTS] = {1};
+    int32_t present[25];
+    int ok = hs_scan_get_keypoints(scan, kp, 75, present, 25) == HS_OK &&
+             hs_model_fit_keypoints(m, beta, (size_t)m->K, kp, 75, present, 25, 0.010, theta, (size_t)m->ndof,
+                                    NULL) == HS_OK;
+    hs_scan_destroy(scan);
+    return ok;
 }
 
 /* counts solver iterations (progress calls of the fit stages) */
@@ -108,6 +149,17 @@ int main(int argc, char **argv) {
     fo.threads = threads;
     double *all = malloc(sizeof(double) * (size_t)reps * (size_t)subjects), err_sum = 0;
     double *allc = malloc(sizeof(double) * (size_t)reps * (size_t)subjects);
+    /* the same model without its pose prior, for the IK comparison */
+    hs_model *generic = NULL;
+    {
+        hs__model_parts p = {.nv = model->nv, .nf = model->nf, .K = model->K, .ndof = model->ndof,
+                             .faces = model->faces, .basis_v = model->basis_v, .basis_l = model->basis_l,
+                             .skin_j = model->skin_j, .skin_w = model->skin_w, .dofs = model->dofs,
+                             .beta_sigma = model->beta_sigma, .frames = model->frames};
+        if (hs__model_create(&p, &generic) != HS_OK) die("model copy");
+    }
+    double ik_sum = 0, ikg_sum = 0, fit_sum = 0;
+    int ik_n = 0, ikg_n = 0, fit_n = 0;
     int nall = 0;
     for (int s = 0; s < subjects && s < hs_dataset_num_subjects(ds); s++) {
         const char *fr[16];
@@ -130,6 +182,11 @@ int main(int argc, char **argv) {
                     double mean, med, p95;
                     if (hs_fit_true_surface_error(fit, model, f, &mean, &med, &p95) != HS_OK) die("true surface error");
                     err += mean / nf;
+                    double gt[HS__MAX_DOFS], th[HS__MAX_DOFS];
+                    if (!true_pose(fr[f], gt, model->ndof)) continue;
+                    if (hs_fit_get_pose(fit, f, th, HS__MAX_DOFS) == HS_OK) angle_error(model, th, gt, &fit_sum, &fit_n);
+                    if (ik_pose(model, fr[f], th)) angle_error(model, th, gt, &ik_sum, &ik_n);
+                    if (ik_pose(generic, fr[f], th)) angle_error(model, th, gt, &ikg_sum, &ikg_n);
                 }
             }
             hs_fit_destroy(fit);
@@ -150,6 +207,13 @@ int main(int argc, char **argv) {
            1e3 * bench_median(allc, nall));
     free(all);
     free(allc);
+    const double deg = 180 / 3.14159265358979;
+    if (ik_n && ikg_n && fit_n)
+        printf("  pose, mean |joint angle error| against the truth (twists aside): IK from the 10 mm keypoints %.2f deg"
+               " (%s; generic mid-range prior: %.2f deg), after the fit %.2f deg\n",
+               deg * ik_sum / ik_n, hs_model_pose_prior_dofs(model) ? "the model's learned pose prior" : "no learned prior",
+               deg * ikg_sum / ikg_n, deg * fit_sum / fit_n);
+    hs_model_destroy(generic);
     hs_dataset_destroy(ds);
     hs_model_destroy(model);
     return 0;
