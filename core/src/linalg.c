@@ -3,7 +3,8 @@
  * eigen-decomposition of a symmetric matrix (cyclic Jacobi), used for PCA
  * over subjects (n = number of subjects, tens to hundreds) and Horn's
  * method in IK; the closed-form smallest eigenvector of a 3x3 covariance
- * (point normals in preprocessing).
+ * (point normals in preprocessing); Cholesky factor and solve (the small
+ * fit solver, the pose prior's whitening).
  */
 #include "linalg.h"
 
@@ -114,4 +115,33 @@ double hs__sym3_smallest_eigvec(const double C[6], double n[3]) {
         for (int k = 0; k < 3; k++) n[k] = t[k] / l;
     }
     return lmin * s;
+}
+
+int hs__cholesky(double *A, int n) {
+    for (int j = 0; j < n; j++) {
+        double d = A[(size_t)j * n + j];
+        for (int k = 0; k < j; k++) d -= A[(size_t)j * n + k] * A[(size_t)j * n + k];
+        if (!(d > 0) || !isfinite(d)) return 0;
+        d = sqrt(d);
+        A[(size_t)j * n + j] = d;
+        for (int i = j + 1; i < n; i++) {
+            double s = A[(size_t)i * n + j];
+            for (int k = 0; k < j; k++) s -= A[(size_t)i * n + k] * A[(size_t)j * n + k];
+            A[(size_t)i * n + j] = s / d;
+        }
+    }
+    return 1;
+}
+
+void hs__cholesky_solve(const double *L, int n, double *x) {
+    for (int i = 0; i < n; i++) {
+        double s = x[i];
+        for (int k = 0; k < i; k++) s -= L[(size_t)i * n + k] * x[k];
+        x[i] = s / L[(size_t)i * n + i];
+    }
+    for (int i = n - 1; i >= 0; i--) {
+        double s = x[i];
+        for (int k = i + 1; k < n; k++) s -= L[(size_t)k * n + i] * x[k];
+        x[i] = s / L[(size_t)i * n + i];
+    }
 }

@@ -19,6 +19,13 @@ hs_status hs__sym_eigen(int n, double *A, double *evals, double *V);
  * answers. Returns the smallest eigenvalue. */
 double hs__sym3_smallest_eigvec(const double C[6], double n[3]);
 
+/* In-place Cholesky A = L L^T of a symmetric n x n matrix (row-major; only
+ * the lower triangle is read, L is left there, the upper is untouched).
+ * Returns 0 if A is not (numerically) positive definite. */
+int hs__cholesky(double *A, int n);
+/* Solve L L^T x = b in place (L from hs__cholesky). */
+void hs__cholesky_solve(const double *L, int n, double *x);
+
 #ifdef __cplusplus
 }
 #endif

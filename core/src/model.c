@@ -4,6 +4,7 @@
  */
 #include "model.h"
 
+#include "linalg.h"
 #include "pose.h"
 #include "skeleton.h"
 
@@ -36,19 +37,10 @@ void hs_model_destroy(hs_model *m) {
 
 /* Lower-triangular L with L L^T = A (n x n); 0 if A is not positive definite. */
 static int cholesky_lower(const double *A, int n, double *L) {
-    memset(L, 0, sizeof(double) * (size_t)n * n);
-    for (int j = 0; j < n; j++) {
-        double d = A[(size_t)j * n + j];
-        for (int k = 0; k < j; k++) d -= L[(size_t)j * n + k] * L[(size_t)j * n + k];
-        if (!(d > 0) || !isfinite(d)) return 0;
-        d = sqrt(d);
-        L[(size_t)j * n + j] = d;
-        for (int i = j + 1; i < n; i++) {
-            double s = A[(size_t)i * n + j];
-            for (int k = 0; k < j; k++) s -= L[(size_t)i * n + k] * L[(size_t)j * n + k];
-            L[(size_t)i * n + j] = s / d;
-        }
-    }
+    memcpy(L, A, sizeof(double) * (size_t)n * n);
+    if (!hs__cholesky(L, n)) return 0;
+    for (int i = 0; i < n; i++)
+        for (int j = i + 1; j < n; j++) L[(size_t)i * n + j] = 0;
     return 1;
 }
 

@@ -26,6 +26,8 @@
  */
 #include "learn_solver.h"
 
+#include "linalg.h"
+
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -162,85 +164,96 @@ static double robust(const hs__lp *lp, double s, double *sqrt_rho1) {
     return a2 * log(t);
 }
 
-/* The priors: joint limits and pose prior per joint DOF, beta prior (and the
- * subjects' centring when several). cost += 1/2 |r|^2; with H, the Gauss-
- * Newton terms (their Jacobians are diagonal / constant). */
-static double priors(small_ws *w, int with_jacobians) {
+/* The priors are rows r = sum_c val_c x_c + const over a few unknowns:
+ * joint limits (per joint DOF), the pose prior (the learned one: dense
+ * lower-triangular rows per frame; else per DOF), the beta prior and the
+ * subjects' centring. One enumeration serves the cost, the normal equations
+ * and the model decrease, so they cannot disagree. Columns ascend in a row. */
+typedef struct {
+    int n;
+    int32_t col[HS__MAX_DOFS > 64 ? HS__MAX_DOFS : 64];
+    double val[HS__MAX_DOFS > 64 ? HS__MAX_DOFS : 64];
+} prior_row;
+
+typedef void (*row_fn)(small_ws *w, double r, const prior_row *row, void *ctx);
+
+static void for_each_prior_row(small_ws *w, row_fn fn, void *ctx) {
     hs__lp *lp = w->lp;
     const int nd = lp->ndof, K = lp->K;
-    double cost = 0;
     const int learned = lp->pose_prior_n == nd - 6 && lp->pose_prior_n > 0;
-    if ((w->free & HS__FREE_THETA) && learned) /* the learned prior: dense lower-triangular rows */
+    prior_row row;
+    if (w->free & HS__FREE_THETA)
         for (int f = 0; f < lp->F; f++) {
-            const double *th = lp->theta + (size_t)f * nd + 6, *W = lp->pose_prior_whiten, *mu = lp->pose_prior_mean;
-            const int n = lp->pose_prior_n;
-            const double wl = lp->w_pose_learned;
-            for (int i = 0; i < n; i++) {
-                double r = 0;
-                for (int j = 0; j <= i; j++) r += W[i * n + j] * (th[j] - mu[j]);
-                r *= wl;
-                cost += 0.5 * r * r;
-                if (!with_jacobians) continue;
-                for (int a = 0; a <= i; a++) {
-                    const int ca = theta_col(w, f, 6 + a);
-                    const double ja = wl * W[i * n + a];
-                    w->g[ca] += ja * r;
-                    w->gfull[ca] += ja * r;
-                    w->Df[ca] += ja * ja;
-                    for (int b = 0; b <= a; b++) w->H[(size_t)ca * w->nf + theta_col(w, f, 6 + b)] += ja * wl * W[i * n + b];
+            const double *th = lp->theta + (size_t)f * nd;
+            for (int d = 6; d < nd; d++) {
+                const hs__dof *q = &lp->model->dofs[d];
+                const double v = th[d];
+                const double viol = v > q->upper ? v - q->upper : (v < q->lower ? v - q->lower : 0.0);
+                row.n = 1;
+                row.col[0] = theta_col(w, f, d);
+                row.val[0] = viol != 0.0 ? lp->w_limit : 0.0;
+                fn(w, lp->w_limit * viol, &row, ctx);
+                if (learned) {
+                    const int n = lp->pose_prior_n, i = d - 6;
+                    const double *W = lp->pose_prior_whiten, *mu = lp->pose_prior_mean, wl = lp->w_pose_learned;
+                    double r = 0;
+                    row.n = i + 1;
+                    for (int j = 0; j <= i; j++) {
+                        r += W[i * n + j] * (th[6 + j] - mu[j]);
+                        row.col[j] = theta_col(w, f, 6 + j);
+                        row.val[j] = wl * W[i * n + j];
+                    }
+                    fn(w, wl * r, &row, ctx);
+                } else {
+                    row.val[0] = lp->w_pose / lp->pose_sigma[d];
+                    fn(w, lp->w_pose * (v - lp->pose_mu[d]) / lp->pose_sigma[d], &row, ctx);
                 }
             }
         }
-    if (w->free & HS__FREE_THETA)
-        for (int f = 0; f < lp->F; f++)
-            for (int d = 6; d < nd; d++) {
-                const hs__dof *q = &lp->model->dofs[d];
-                const double v = lp->theta[(size_t)f * nd + d];
-                const double viol = v > q->upper ? v - q->upper : (v < q->lower ? v - q->lower : 0.0);
-                const double r1 = lp->w_limit * viol, j1 = viol != 0.0 ? lp->w_limit : 0.0;
-                const double r2 = learned ? 0.0 : lp->w_pose * (v - lp->pose_mu[d]) / lp->pose_sigma[d];
-                const double j2 = learned ? 0.0 : lp->w_pose / lp->pose_sigma[d];
-                cost += 0.5 * (r1 * r1 + r2 * r2);
-                if (with_jacobians) {
-                    const int c = theta_col(w, f, d);
-                    w->H[(size_t)c * w->nf + c] += j1 * j1 + j2 * j2;
-                    w->Df[c] += j1 * j1 + j2 * j2;
-                    w->g[c] += j1 * r1 + j2 * r2;
-                    w->gfull[c] += j1 * r1 + j2 * r2;
-                }
-            }
     if (w->nf > lp->F * nd) {
         for (int s = 0; s < lp->S; s++)
             for (int k = 1; k < K; k++) {
-                const double r = lp->w_beta * lp->beta[(size_t)s * K + k];
-                cost += 0.5 * r * r;
-                if (with_jacobians) {
-                    const int c = beta_col(w, s, k);
-                    const double j2 = lp->w_beta * lp->w_beta;
-                    w->H[(size_t)c * w->nf + c] += j2;
-                    w->Df[c] += j2;
-                    w->g[c] += lp->w_beta * r;
-                    w->gfull[c] += lp->w_beta * r;
-                }
+                row.n = 1;
+                row.col[0] = beta_col(w, s, k);
+                row.val[0] = lp->w_beta;
+                fn(w, lp->w_beta * lp->beta[(size_t)s * K + k], &row, ctx);
             }
-        if (lp->S > 1 && lp->w_center > 0)
+        if (lp->S > 1 && lp->w_center > 0 && lp->S <= 64)
             for (int k = 1; k < K; k++) {
                 double sum = 0;
-                for (int s = 0; s < lp->S; s++) sum += lp->beta[(size_t)s * K + k];
-                const double r = lp->w_center * sum;
-                cost += 0.5 * r * r;
-                if (with_jacobians)
-                    for (int s = 0; s < lp->S; s++) {
-                        const int c = beta_col(w, s, k);
-                        for (int t = 0; t <= s; t++) /* the lower triangle */
-                            w->H[(size_t)c * w->nf + beta_col(w, t, k)] += lp->w_center * lp->w_center;
-                        w->Df[c] += lp->w_center * lp->w_center;
-                        w->g[c] += lp->w_center * r;
-                        w->gfull[c] += lp->w_center * r;
-                    }
+                row.n = lp->S;
+                for (int s = 0; s < lp->S; s++) {
+                    sum += lp->beta[(size_t)s * K + k];
+                    row.col[s] = beta_col(w, s, k);
+                    row.val[s] = lp->w_center;
+                }
+                fn(w, lp->w_center * sum, &row, ctx);
             }
     }
-    return cost;
+}
+
+typedef struct { double cost; int with_jacobians; } cost_ctx;
+
+static void add_row(small_ws *w, double r, const prior_row *row, void *ctx) {
+    cost_ctx *c = ctx;
+    c->cost += 0.5 * r * r;
+    if (!c->with_jacobians) return;
+    for (int a = 0; a < row->n; a++) {
+        const int ca = row->col[a];
+        const double va = row->val[a];
+        w->g[ca] += va * r;
+        w->gfull[ca] += va * r;
+        w->Df[ca] += va * va;
+        double *Hrow = &w->H[(size_t)ca * w->nf];
+        for (int b = 0; b <= a; b++) Hrow[row->col[b]] += va * row->val[b]; /* lower triangle */
+    }
+}
+
+/* The priors' cost (1/2 |r|^2); with Jacobians, their terms of H, g, Df. */
+static double priors(small_ws *w, int with_jacobians) {
+    cost_ctx c = {0, with_jacobians};
+    for_each_prior_row(w, add_row, &c);
+    return c.cost;
 }
 
 /* Cost at the current unknowns; with Jacobians, also the packed per-point
@@ -347,43 +360,6 @@ static void eliminate(small_ws *w, double mu, double *Hd, double *gd) {
     }
 }
 
-/* In-place Cholesky of the symmetric positive definite matrix whose lower
- * triangle is in A (n x n, row-major, rows accumulated with column indices
- * in any order: entries (i, j) and (j, i) are summed first). Returns 0 if
- * not positive definite. */
-static int cholesky(double *A, int n) {
-    for (int i = 0; i < n; i++)
-        for (int j = 0; j < i; j++) { /* fold the upper entries into the lower */
-            A[(size_t)i * n + j] += A[(size_t)j * n + i];
-            A[(size_t)j * n + i] = 0;
-        }
-    for (int j = 0; j < n; j++) {
-        double d = A[(size_t)j * n + j];
-        for (int k = 0; k < j; k++) d -= A[(size_t)j * n + k] * A[(size_t)j * n + k];
-        if (!(d > 0) || !isfinite(d)) return 0;
-        d = sqrt(d);
-        A[(size_t)j * n + j] = d;
-        for (int i = j + 1; i < n; i++) {
-            double s = A[(size_t)i * n + j];
-            for (int k = 0; k < j; k++) s -= A[(size_t)i * n + k] * A[(size_t)j * n + k];
-            A[(size_t)i * n + j] = s / d;
-        }
-    }
-    return 1;
-}
-static void chol_solve(const double *L, int n, double *x) { /* L L^T x = x */
-    for (int i = 0; i < n; i++) {
-        double s = x[i];
-        for (int k = 0; k < i; k++) s -= L[(size_t)i * n + k] * x[k];
-        x[i] = s / L[(size_t)i * n + i];
-    }
-    for (int i = n - 1; i >= 0; i--) {
-        double s = x[i];
-        for (int k = i + 1; k < n; k++) s -= L[(size_t)k * n + i] * x[k];
-        x[i] = s / L[(size_t)i * n + i];
-    }
-}
-
 /* Decrease of the linearized data cost for the step (df, de):
  * -(r.v + 1/2 |v|^2) per point with v = J d. */
 static double model_decrease(const small_ws *w) {
@@ -404,57 +380,16 @@ static double model_decrease(const small_ws *w) {
     return dec;
 }
 
-/* The priors' share of the model decrease: -(g_p.d + 1/2 d^T H_p d), with
- * H_p and g_p from the same formulas as priors(). */
+static void decrease_row(small_ws *w, double r, const prior_row *row, void *ctx) {
+    double jd = 0;
+    for (int a = 0; a < row->n; a++) jd += row->val[a] * w->df[row->col[a]];
+    *(double *)ctx -= r * jd + 0.5 * jd * jd;
+}
+
+/* The priors' share of the model decrease: -(r.(J d) + 1/2 |J d|^2). */
 static double prior_decrease(small_ws *w) {
-    hs__lp *lp = w->lp;
-    const int nd = lp->ndof, K = lp->K;
     double dec = 0;
-    const int learned = lp->pose_prior_n == nd - 6 && lp->pose_prior_n > 0;
-    if ((w->free & HS__FREE_THETA) && learned)
-        for (int f = 0; f < lp->F; f++) {
-            const double *th = lp->theta + (size_t)f * nd + 6, *W = lp->pose_prior_whiten, *mu = lp->pose_prior_mean;
-            const int n = lp->pose_prior_n;
-            for (int i = 0; i < n; i++) {
-                double r = 0, jd = 0;
-                for (int j = 0; j <= i; j++) {
-                    r += W[i * n + j] * (th[j] - mu[j]);
-                    jd += W[i * n + j] * w->df[theta_col(w, f, 6 + j)];
-                }
-                r *= lp->w_pose_learned;
-                jd *= lp->w_pose_learned;
-                dec -= r * jd + 0.5 * jd * jd;
-            }
-        }
-    if (w->free & HS__FREE_THETA)
-        for (int f = 0; f < lp->F; f++)
-            for (int d = 6; d < nd; d++) {
-                const hs__dof *q = &lp->model->dofs[d];
-                const double v = lp->theta[(size_t)f * nd + d];
-                const double viol = v > q->upper ? v - q->upper : (v < q->lower ? v - q->lower : 0.0);
-                const double r1 = lp->w_limit * viol, j1 = viol != 0.0 ? lp->w_limit : 0.0;
-                const double r2 = learned ? 0.0 : lp->w_pose * (v - lp->pose_mu[d]) / lp->pose_sigma[d];
-                const double j2 = learned ? 0.0 : lp->w_pose / lp->pose_sigma[d];
-                const double dd = w->df[theta_col(w, f, d)];
-                dec -= (r1 * j1 + r2 * j2) * dd + 0.5 * (j1 * j1 + j2 * j2) * dd * dd;
-            }
-    if (w->nf > lp->F * nd) {
-        for (int s = 0; s < lp->S; s++)
-            for (int k = 1; k < K; k++) {
-                const double r = lp->w_beta * lp->beta[(size_t)s * K + k], dd = w->df[beta_col(w, s, k)];
-                dec -= r * lp->w_beta * dd + 0.5 * lp->w_beta * lp->w_beta * dd * dd;
-            }
-        if (lp->S > 1 && lp->w_center > 0)
-            for (int k = 1; k < K; k++) {
-                double sum = 0, dsum = 0;
-                for (int s = 0; s < lp->S; s++) {
-                    sum += lp->beta[(size_t)s * K + k];
-                    dsum += w->df[beta_col(w, s, k)];
-                }
-                const double r = lp->w_center * sum, jd = lp->w_center * dsum;
-                dec -= r * jd + 0.5 * jd * jd;
-            }
-    }
+    for_each_prior_row(w, decrease_row, &dec);
     return dec;
 }
 
@@ -485,11 +420,11 @@ hs_status hs__solve_small(hs__lp *lp, const hs__solve_config *cfg, hs__solve_rep
         it++;
         const double mu = 1 / radius;
         eliminate(&w, mu, Hd, gd);
-        int ok = cholesky(Hd, nf);
+        int ok = hs__cholesky(Hd, nf); /* only the lower triangle was filled */
         double new_cost = HUGE_VAL, rho = -1;
         if (ok) {
             for (int c = 0; c < nf; c++) w.df[c] = -gd[c];
-            chol_solve(Hd, nf, w.df);
+            hs__cholesky_solve(Hd, nf, w.df);
             /* back-substitute the correspondences: de = -Ai (ge + B df) */
             const int mf = w.mf;
             for (size_t n = 0; n < N; n++) {
