@@ -238,6 +238,21 @@ static void test_learn_end_to_end(void) {
         CHECK(rep.train_error < rep.template_error);
         CHECKF(e_learned < e_base, "learned %.3f mm is not better than the template's %.3f mm", 1e3 * e_learned,
                1e3 * e_base);
+        /* the learned pose prior: over every joint DOF, its mean the training
+         * poses' (the template baseline learns none) */
+        CHECK(hs_model_pose_prior_dofs(learned) == learned->ndof - 6 && hs_model_pose_prior_dofs(base) == 0);
+        if (learned->pose_n > 0) {
+            const int pn = learned->pose_n;
+            double mean_sd = 0;
+            for (int i = 0; i < pn; i++) {
+                const hs__dof *q = &learned->dofs[6 + i];
+                CHECKF(learned->pose_mean[i] >= q->lower - 0.2 && learned->pose_mean[i] <= q->upper + 0.2,
+                       "prior mean of %s: %.3f outside [%.3f, %.3f]", q->name, learned->pose_mean[i], q->lower,
+                       q->upper);
+                mean_sd += sqrt(learned->pose_cov[(size_t)i * pn + i]) / pn;
+            }
+            CHECKF(mean_sd > 0.035 && mean_sd < 0.8, "prior standard deviation %.3f rad on average", mean_sd);
+        }
         /* save -> load -> save is byte-identical */
         size_t n1 = 0, n2 = 0;
         hs_model_save_memory(learned, NULL, 0, &n1);
