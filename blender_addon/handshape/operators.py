@@ -268,6 +268,34 @@ class HANDSHAPE_OT_animate_modes(_HandOperator, bpy.types.Operator):
         return {'FINISHED'}
 
 
+class HANDSHAPE_OT_build_inspector(_HandOperator, bpy.types.Operator):
+    """Build the shape-mode inspector beside the model hand: one row per mode, columns
+    at -3 sigma / mean / +3 sigma, and an orthographic camera framing the grid"""
+    bl_idname = "handshape.build_inspector"
+    bl_label = "Build Mode Grid"
+    bl_options = {'REGISTER', 'UNDO'}
+
+    labels: BoolProperty(name="Labels", default=True,
+                         description="Text objects naming the rows (modes) and columns")
+    set_camera: BoolProperty(
+        name="Set scene camera", default=True,
+        description="Make the grid's camera the scene camera and set the render height "
+                    "from the width to the grid's aspect")
+
+    def execute(self, context):
+        hand = _hand_object(context)
+        t0 = time.perf_counter()
+        copies, cam, (w, h) = scene_build.build_inspector(hand, labels=self.labels, camera=True)
+        if self.set_camera and cam is not None:
+            scene = context.scene
+            scene.camera = cam
+            if w > 0 and h > 0:
+                scene.render.resolution_y = max(4, int(round(scene.render.resolution_x * h / w)))
+        self.report({'INFO'}, "Mode grid: %d modes x 3 in %.2f s"
+                    % (len(copies) // 3, time.perf_counter() - t0))
+        return {'FINISHED'}
+
+
 # ---------------------------------------------------------------------------
 # 3. Learn
 # ---------------------------------------------------------------------------
@@ -626,7 +654,8 @@ def menu_export(self, context):
 classes = (
     HANDSHAPE_OT_import_scans, HANDSHAPE_OT_import_dataset, HANDSHAPE_OT_load_model,
     HANDSHAPE_OT_load_template, HANDSHAPE_OT_reset_shape, HANDSHAPE_OT_random_shape,
-    HANDSHAPE_OT_animate_modes, HANDSHAPE_OT_learn, HANDSHAPE_OT_learn_cancel, HANDSHAPE_OT_fit,
+    HANDSHAPE_OT_animate_modes, HANDSHAPE_OT_build_inspector, HANDSHAPE_OT_learn,
+    HANDSHAPE_OT_learn_cancel, HANDSHAPE_OT_fit,
     HANDSHAPE_OT_export_hand,
 )
 

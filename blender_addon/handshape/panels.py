@@ -65,7 +65,9 @@ class HANDSHAPE_PT_model(_Panel, bpy.types.Panel):
             row = layout.row(align=True)
             row.operator(operators.HANDSHAPE_OT_reset_shape.bl_idname, text="Reset")
             row.operator(operators.HANDSHAPE_OT_random_shape.bl_idname, text="Random")
-            layout.operator(operators.HANDSHAPE_OT_animate_modes.bl_idname, icon='ANIM')
+            row = layout.row(align=True)
+            row.operator(operators.HANDSHAPE_OT_animate_modes.bl_idname, icon='ANIM')
+            row.operator(operators.HANDSHAPE_OT_build_inspector.bl_idname, icon='MESH_GRID')
 
 
 class HANDSHAPE_PT_learn(_Panel, bpy.types.Panel):

@@ -328,10 +328,24 @@ def build_model_hand(model, model_path="", name="Handshape hand", subdivision=Tr
     mod = obj.modifiers.new("Armature", 'ARMATURE')
     mod.object = rig
     if subdivision:
-        sub = obj.modifiers.new("Subdivision", 'SUBSURF')
-        sub.levels = 1
-        sub.render_levels = 2
+        add_subdivision(obj)
     return obj, rig
+
+
+def add_subdivision(obj, levels=1, render_levels=2):
+    """A Subdivision Surface modifier as a smooth preview of the control mesh.
+
+    Blender's Catmull-Clark is not the model's Loop limit surface (the library's
+    export computes that), so the preview keeps the subdivided points instead of
+    pushing them to Catmull-Clark's limit: `use_limit_surface` off. With it on,
+    the first evaluation of each mesh builds OpenSubdiv patch tables with every
+    (triangle-generated) extraordinary vertex isolated: ~0.2-0.35 s per object
+    for the 1035-vertex hand, against ~10 ms with it off (docs/blender.md)."""
+    sub = obj.modifiers.new("Subdivision", 'SUBSURF')
+    sub.levels = levels
+    sub.render_levels = render_levels
+    sub.use_limit_surface = False
+    return sub
 
 
 def mode_keys(obj):
@@ -378,6 +392,123 @@ def animate_modes(obj, start=1, step=20):
 
 
 # --------------------------------------------------------------------------
+# Shape-mode inspector
+# --------------------------------------------------------------------------
+
+INSPECTOR_COLLECTION = "Handshape inspector"
+INSPECTOR_VALUES = (-1.0, 0.0, 1.0)  # shape-key values: -3 sigma, mean, +3 sigma
+
+
+def _text_object(label, loc, coll, size=0.018):
+    curve = bpy.data.curves.new("label " + label, 'FONT')
+    curve.body = label
+    curve.size = size
+    curve.align_x = 'CENTER'
+    obj = bpy.data.objects.new("label " + label, curve)
+    obj.location = loc
+    obj[PROP_KIND] = "inspector"
+    coll.objects.link(obj)
+    return obj
+
+
+def clear_collection(coll):
+    """Remove a collection's objects (and their mesh / curve / camera data once unused)."""
+    stores = ((bpy.types.Mesh, bpy.data.meshes), (bpy.types.Curve, bpy.data.curves),
+              (bpy.types.Camera, bpy.data.cameras))
+    for obj in list(coll.objects):
+        data = obj.data
+        bpy.data.objects.remove(obj)
+        if data is not None and data.users == 0:
+            for typ, store in stores:
+                if isinstance(data, typ):
+                    store.remove(data)
+                    break
+
+
+def _world_bounds(objs):
+    pts = np.array([(o.matrix_world @ Vector(b))[:] for o in objs for b in o.bound_box])
+    return pts.min(0), pts.max(0)
+
+
+def build_inspector(hand, gap=0.03, labels=True, camera=True):
+    """The shape-mode inspector beside `hand`: a grid of copies, one row per mode
+    (mode_2, mode_3, ...), columns at key values -1 / 0 / +1 (-3 sigma / mean /
+    +3 sigma), in the collection "Handshape inspector" (rebuilt if it exists).
+
+    Each copy has its own mesh (its own shape-key values), no armature and the
+    hand's subdivision preview; cells are as large as the largest copy plus
+    `gap` metres. With `camera`, an orthographic camera looks at the grid from
+    +Z (the back of the hand) framing only the grid. Returns (copies in
+    row-major order, camera object or None, (width, height) of the framed area
+    in metres)."""
+    keys = [k.name for k in mode_keys(hand)]
+    coll = bpy.data.collections.get(INSPECTOR_COLLECTION)
+    if coll is not None and coll.library is None:
+        clear_collection(coll)
+    coll = ensure_collection(INSPECTOR_COLLECTION)
+    base = hand.matrix_world.to_translation()
+    copies = []
+    for kname in keys:
+        for v in INSPECTOR_VALUES:
+            dup = hand.copy()
+            dup.data = hand.data.copy()
+            dup.parent = None
+            dup.animation_data_clear()
+            if dup.data.shape_keys is not None:
+                dup.data.shape_keys.animation_data_clear()
+            for m in list(dup.modifiers):
+                if m.type == 'ARMATURE':
+                    dup.modifiers.remove(m)
+            for kb in mode_keys(dup):
+                kb.value = v if kb.name == kname else 0.0
+            dup.matrix_world = Matrix.Translation(base)
+            dup.name = "%s %+d sigma" % (kname, int(round(3 * v)))
+            dup[PROP_KIND] = "inspector"
+            coll.objects.link(dup)
+            copies.append(dup)
+    if not copies:
+        return copies, None, (0.0, 0.0)
+    # evaluate the copies once (shape keys + subdivision) for their sizes
+    bpy.context.view_layer.update()
+    boxes = [_world_bounds([o]) for o in copies]
+    lo = np.min([b[0] for b in boxes], axis=0) - base
+    hi = np.max([b[1] for b in boxes], axis=0) - base
+    cell = (hi - lo)[:2] + gap
+    label_w = 0.07 if labels else 0.0
+    # grid to the right of the hand: the hand's own box, the row labels, a gap
+    hand_lo, hand_hi = _world_bounds([hand]) if hand.bound_box else (base, base)
+    x0 = max(float(hand_hi[0]), float(base.x + hi[0])) - float(base.x + lo[0]) + label_w + 3 * gap
+    for i, dup in enumerate(copies):
+        r, c = divmod(i, len(INSPECTOR_VALUES))
+        dup.matrix_world = Matrix.Translation(
+            (base.x + x0 + c * cell[0], base.y - r * cell[1], base.z))
+    if labels:
+        size = 0.15 * cell[0]
+        for r, kname in enumerate(keys):
+            t = _text_object(kname.replace("_", " "),
+                             (base.x + x0 + lo[0] - gap / 2, base.y - r * cell[1] + (lo[1] + hi[1]) / 2,
+                              base.z + hi[2]), coll, size=size)
+            t.data.align_x = 'RIGHT'
+        for c, lab in enumerate(("-3 sigma", "mean", "+3 sigma")):
+            _text_object(lab, (base.x + x0 + c * cell[0] + (lo[0] + hi[0]) / 2,
+                               base.y + hi[1] + gap / 2, base.z + hi[2]), coll, size=size)
+    bpy.context.view_layer.update()
+    glo, ghi = _world_bounds(list(coll.objects))
+    size = (float(ghi[0] - glo[0]), float(ghi[1] - glo[1]))
+    cam = None
+    if camera:
+        centre = (glo + ghi) / 2
+        cam_data = bpy.data.cameras.new("inspector camera")
+        cam_data.type = 'ORTHO'
+        cam_data.ortho_scale = max(size) * 1.08
+        cam = bpy.data.objects.new("inspector camera", cam_data)
+        cam.location = (centre[0], centre[1], ghi[2] + 1.0)
+        cam[PROP_KIND] = "inspector"
+        coll.objects.link(cam)
+    return copies, cam, size
+
+
+# --------------------------------------------------------------------------
 # Fitting
 # --------------------------------------------------------------------------
 
@@ -415,8 +546,7 @@ def build_fit(fit, model, scan_objs, model_path="", heat_max_mm=5.0, density=3):
         hobj[PROP_SCAN] = sobj.get(PROP_SCAN, "")
         err = fit.frame_error(fi)
         hobj["handshape_residual_mm"] = [err["mean"] * 1e3, err["median"] * 1e3, err["p95"] * 1e3]
-        sub = hobj.modifiers.new("Subdivision", 'SUBSURF')
-        sub.levels = 1
+        add_subdivision(hobj)
         if sobj.parent is not None:
             hobj.parent = sobj.parent
             hobj.matrix_parent_inverse = sobj.matrix_parent_inverse.copy()

@@ -46,6 +46,7 @@ def test_template(clean_scene):
         sums[v.index] = sum(g.weight for g in v.groups)
     assert np.allclose(sums, 1.0, atol=1e-4)
     assert not bpy.ops.handshape.random_shape.poll()
+    assert not bpy.ops.handshape.build_inspector.poll()
 
 
 def test_model_k3(clean_scene, model_k3):
@@ -78,6 +79,21 @@ def test_model_k3(clean_scene, model_k3):
     assert bpy.context.scene.frame_end >= 40
     assert min(k.co[1] for k in fc[0].keyframe_points) == -1.0
     assert max(k.co[1] for k in fc[0].keyframe_points) == 1.0
+    # the mode grid: 2 modes x (-3 sigma, mean, +3 sigma), without the hand's
+    # armature and animation (the sweep above must not drive the copies)
+    assert call_op(bpy.ops.handshape.build_inspector, set_camera=False)[0] == {'FINISHED'}
+    coll = bpy.data.collections[scene_build.INSPECTOR_COLLECTION]
+    grid = sorted((o for o in coll.objects if o.type == 'MESH'), key=lambda o: o.name)
+    assert [o.name for o in grid] == ["mode_2 +0 sigma", "mode_2 +3 sigma", "mode_2 -3 sigma",
+                                      "mode_3 +0 sigma", "mode_3 +3 sigma", "mode_3 -3 sigma"]
+    bpy.context.scene.frame_set(15)
+    for o in grid:
+        assert not any(m.type == 'ARMATURE' for m in o.modifiers) and o.parent is None
+        assert o.data is not hand.data and o.data.shape_keys.animation_data is None
+        want = {"+0": 0.0, "+3": 1.0, "-3": -1.0}[o.name.split()[1]]
+        for kb in scene_build.mode_keys(o):
+            assert kb.value == (want if kb.name == o.name.split()[0] else 0.0)
+    assert bpy.context.scene.camera is None or bpy.context.scene.camera.name not in coll.objects
 
 
 def test_corrupt_model_cancels(clean_scene, model_k3, tmp_path):
