@@ -35,8 +35,12 @@ echo "== the Blender add-on: pytest inside the real headless Blender"
 HS_BUILD="$here/build" tests/blender/run.sh -q
 n_blender=1
 
+echo "== the Blender add-on in the real UI under Xvfb: modal learn, UI latency, Esc"
+HS_BUILD="$here/build" tests/blender/run_xvfb.sh
+n_xvfb=1
+
 echo "== fuzz targets, briefly (tools/run_fuzz.sh SECONDS runs them longer)"
 tools/run_fuzz.sh "${HS_FUZZ_SECONDS:-15}"
 
 # Reached only if everything above passed (set -e): one closing line.
-echo "summary: $((n_release + n_asan + n_gltf + n_blender + 3)) passed, 0 failed (release ${n_release}, sanitized ${n_asan}, glTF end-to-end ${n_gltf}, Blender add-on suite ${n_blender}, fuzz targets 3)"
+echo "summary: $((n_release + n_asan + n_gltf + n_blender + n_xvfb + 3)) passed, 0 failed (release ${n_release}, sanitized ${n_asan}, glTF end-to-end ${n_gltf}, Blender add-on suite ${n_blender}, Blender UI under Xvfb ${n_xvfb}, fuzz targets 3)"

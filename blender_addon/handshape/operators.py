@@ -20,6 +20,7 @@ from . import binding, scene_build
 # ---------------------------------------------------------------------------
 
 library_error = ""  # set by __init__.register when the library cannot be loaded
+last_learn_pacing = {}  # of the last modal learn: reports shown, seconds the worker waited for the UI
 _models = {}        # abs path ("" = template) -> (mtime, binding.Model)
 
 
@@ -345,6 +346,71 @@ def _output_path(path):
     return path
 
 
+UI_UPDATE_INTERVAL = 0.5   # s: shortest time between two progress redraws while learning
+UI_WAIT_MAX = 0.5          # s: longest the worker waits for the UI to show a report
+MODAL_TICK = 0.02          # s: the learn operator's modal timer
+
+
+class PacedReports:
+    """UI-paced progress between a worker thread and the UI (plain Python: the
+    worker never touches bpy).
+
+    `on_report(info)` is the progress callback, on the worker thread; the library
+    calls it once per solver iteration / loaded frame, between its parallel
+    sections. Every `interval` seconds it hands the report to the UI and waits
+    (GIL released) until the UI has shown it, at most `wait_max`: the redraw then
+    does not compete for the cores with the solver's threads. Under software
+    OpenGL (Xvfb / llvmpipe, 2 cores) a sidebar + status bar redraw costs 30-60 ms
+    alone and about twice as much with learning running beside it
+    (docs/blender.md, "UI latency").
+
+    The UI, on each modal timer tick: `release()` (a tick after showing a report
+    Blender has drawn it: let the worker go on), then `take()` the next report
+    to show, if any, and `shown()` once it has tagged the redraw."""
+
+    def __init__(self, interval=UI_UPDATE_INTERVAL, wait_max=UI_WAIT_MAX):
+        self.interval = interval
+        self.wait_max = wait_max
+        self.stopped = False
+        self._event = threading.Event()
+        self._pending = None
+        self._last = 0.0
+        self._showing = False
+        self.waits = 0          # reports handed to the UI
+        self.waited = 0.0       # seconds the worker spent waiting for the UI
+        self.timeouts = 0       # waits that ran into wait_max
+
+    def on_report(self, info):
+        now = time.perf_counter()
+        if self.stopped or now - self._last < self.interval:
+            return False
+        self._last = now
+        self._event.clear()
+        self._pending = info
+        if not self._event.wait(self.wait_max):
+            self.timeouts += 1
+        self.waits += 1
+        self.waited += time.perf_counter() - now
+        return False
+
+    def take(self):
+        info, self._pending = self._pending, None
+        return info
+
+    def shown(self):
+        self._showing = True
+
+    def release(self):
+        if self._showing:
+            self._showing = False
+            self._event.set()
+
+    def stop(self):
+        """No more waiting (cancel, finish)."""
+        self.stopped = True
+        self._event.set()
+
+
 class HANDSHAPE_OT_learn(_LibraryOperator, bpy.types.Operator):
     """Learn a model from the ticked subject collections (hs_learn). Runs on a worker
     thread with progress in the panel and status bar; Esc cancels"""
@@ -379,33 +445,42 @@ class HANDSHAPE_OT_learn(_LibraryOperator, bpy.types.Operator):
             return False
         return True
 
-    def _prepare(self, context):
+    def _prepare(self, context, callback=None):
         colls = learn_collections(context)
         self.folder, self.tmpdir = make_learn_dataset(colls)
         self.out_path = _output_path(self.filepath or _props(context).learn_output)
-        self.progress = binding.Progress()
+        self.progress = binding.Progress(callback)
         self.result = None
         self.error = None
         self.t0 = time.perf_counter()
-
-    def _run(self):
-        try:
-            with binding.Dataset.open(self.folder) as ds:
-                model = binding.learn(ds, components=self.components, iterations=self.iterations,
+        # what the worker thread reads: plain Python values, no RNA access off the
+        # main thread (a name without a leading '_' on an operator goes through RNA)
+        self._job = dict(folder=self.folder, out_path=self.out_path, progress=self.progress,
+                         options=dict(components=self.components, iterations=self.iterations,
                                       rounds=self.rounds, robust_scale=self.robust_scale,
-                                      max_points=self.max_points, threads=self.threads,
-                                      progress=self.progress)
+                                      max_points=self.max_points, threads=self.threads))
+        self._outcome = {}
+
+    def _run(self, background=False):
+        """Learn and save; the result or the error goes to self._outcome (read by
+        _finish on the main thread)."""
+        job, outcome = self._job, self._outcome
+        if background:
+            _lower_thread_priority()
+        try:
+            with binding.Dataset.open(job["folder"]) as ds:
+                model = binding.learn(ds, progress=job["progress"], **job["options"])
             try:
-                model.save(self.out_path)
+                model.save(job["out_path"])
             finally:
                 model.close()
-            self.result = self.out_path
-        except binding.HandshapeError as e:
-            self.error = e
-        except Exception as e:  # an unexpected Python error must not kill the thread silently
-            self.error = e
+            outcome["result"] = job["out_path"]
+        except Exception as e:  # library errors, and no unexpected error may vanish silently
+            outcome["error"] = e
 
     def _finish(self, context):
+        self.result = self._outcome.get("result")
+        self.error = self._outcome.get("error")
         props = _props(context)
         props.learn_running = False
         props.learn_cancel = False
@@ -447,8 +522,9 @@ class HANDSHAPE_OT_learn(_LibraryOperator, bpy.types.Operator):
     def invoke(self, context, event):
         if bpy.app.background:
             return self.execute(context)
+        self._paced = PacedReports()
         try:
-            self._prepare(context)
+            self._prepare(context, callback=self._paced.on_report)
         except (OSError, binding.HandshapeError) as e:
             self.report({'ERROR'}, "Cannot prepare the dataset: %s" % e)
             return {'CANCELLED'}
@@ -457,34 +533,48 @@ class HANDSHAPE_OT_learn(_LibraryOperator, bpy.types.Operator):
         props.learn_cancel = False
         props.learn_progress = 0.0
         props.learn_status = "Starting"
-        self._thread = threading.Thread(target=self._run, name="handshape-learn", daemon=True)
+        self._thread = threading.Thread(target=self._run, kwargs={"background": True},
+                                        name="handshape-learn", daemon=True)
         self._thread.start()
         wm = context.window_manager
-        self._timer = wm.event_timer_add(0.1, window=context.window)
+        self._timer = wm.event_timer_add(MODAL_TICK, window=context.window)
         wm.progress_begin(0.0, 1.0)
         wm.modal_handler_add(self)
         return {'RUNNING_MODAL'}
 
     def modal(self, context, event):
         props = _props(context)
-        if event.type == 'ESC' or props.learn_cancel:
-            self.progress.cancel()
-            props.learn_status = "Cancelling..."
+        paced = self._paced
+        if (event.type == 'ESC' and event.value == 'PRESS') or props.learn_cancel:
+            if not self.progress.cancel_requested:
+                self.progress.cancel()
+                paced.stop()
+                props.learn_status = "Cancelling..."
+                _tag_sidebar_redraw(context)
         if event.type == 'TIMER':
-            last = self.progress.last
-            if last:
+            paced.release()
+            # Show a new report. Only the sidebar and the status bar are redrawn:
+            # a redraw of the whole 3D viewport costs 0.2-0.6 s under software
+            # OpenGL, and the UI does nothing else meanwhile.
+            last = paced.take()
+            if last is not None:
                 frac = _progress_fraction(last)
                 props.learn_progress = frac
-                props.learn_status = "%s %d/%d  cost %.4g  %.1f s" % (
-                    last["stage"], last["step"], last["total"], last["cost"], last["elapsed"])
+                if not self.progress.cancel_requested:
+                    props.learn_status = "%s %d/%d  cost %.4g  %.1f s" % (
+                        last["stage"], last["step"], last["total"], last["cost"],
+                        last["elapsed"])
                 context.window_manager.progress_update(frac)
                 if context.workspace:
                     context.workspace.status_text_set("Handshape learning: " + props.learn_status
                                                       + "  (Esc to cancel)")
-            for area in context.screen.areas if context.screen else []:
-                if area.type == 'VIEW_3D':
-                    area.tag_redraw()
+                _tag_sidebar_redraw(context)
+                paced.shown()
             if not self._thread.is_alive():
+                paced.stop()
+                global last_learn_pacing
+                last_learn_pacing = dict(reports=paced.waits, waited=paced.waited,
+                                         timeouts=paced.timeouts)
                 wm = context.window_manager
                 wm.event_timer_remove(self._timer)
                 wm.progress_end()
@@ -492,6 +582,40 @@ class HANDSHAPE_OT_learn(_LibraryOperator, bpy.types.Operator):
                     context.workspace.status_text_set(None)
                 return self._finish(context)
         return {'PASS_THROUGH'}
+
+    def cancel(self, context):
+        """Blender ends the modal operator (a file is loaded, the window closes):
+        stop learning; the worker ends at the library's next progress report."""
+        self.progress.cancel()
+        self._paced.stop()
+        context.window_manager.event_timer_remove(self._timer)
+        context.window_manager.progress_end()
+        props = _props(context)
+        props.learn_running = False
+        props.learn_status = "Cancelled"
+
+
+def _tag_sidebar_redraw(context):
+    """Redraw the sidebar (N panel) of every 3D viewport, not the viewport itself."""
+    for win in context.window_manager.windows:
+        for area in win.screen.areas:
+            if area.type == 'VIEW_3D':
+                for region in area.regions:
+                    if region.type == 'UI':
+                        region.tag_redraw()
+
+
+def _lower_thread_priority(increment=10):
+    """Lower the calling thread's CPU priority (Linux: the nice value is per
+    thread; threads it starts, such as the solver's, inherit it), so that
+    Blender's UI thread and the OpenGL driver's threads win the cores while
+    learning runs in the background. No-op where unsupported."""
+    try:
+        tid = threading.get_native_id()
+        os.setpriority(os.PRIO_PROCESS, tid, min(19, os.getpriority(os.PRIO_PROCESS, tid)
+                                                + increment))
+    except (AttributeError, OSError):
+        pass
 
 
 def _progress_fraction(p):
