@@ -67,7 +67,7 @@ def _hand_object(context):
 
 
 def _scan_objects(context):
-    return [o for o in context.selected_objects if o.get(scene_build.PROP_SCAN)]
+    return [o for o in context.selected_objects if scene_build.is_scan(o)]
 
 
 class _LibraryOperator:

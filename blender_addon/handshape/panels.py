@@ -39,7 +39,7 @@ class HANDSHAPE_PT_scans(_Panel, bpy.types.Panel):
                      icon='IMPORT')
         col.operator(operators.HANDSHAPE_OT_import_dataset.bl_idname, text="Import Dataset Folder",
                      icon='FILE_FOLDER')
-        n = sum(1 for o in context.scene.objects if o.get(scene_build.PROP_SCAN))
+        n = sum(1 for o in context.scene.objects if scene_build.is_scan(o))
         layout.label(text="%d scan objects in the scene" % n)
 
 

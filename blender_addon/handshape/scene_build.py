@@ -36,6 +36,12 @@ SUBJECT_SPACING = 0.6  # metres between subjects along -Z
 # Helpers
 # --------------------------------------------------------------------------
 
+def is_scan(obj):
+    """A point-cloud object of an imported frame (fitted hands also record their
+    scan's path, under the same key)."""
+    return obj.get(PROP_KIND) == "scan" and bool(obj.get(PROP_SCAN))
+
+
 def _link(obj, coll):
     coll.objects.link(obj)
     return obj

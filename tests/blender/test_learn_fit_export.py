@@ -89,6 +89,15 @@ def test_fit_and_export(clean_scene, dataset, model_k3, tmp_path):
         sw = np.array([(s.matrix_world @ v.co)[:] for v in s.data.vertices])
         assert np.linalg.norm(hw.mean(0) - sw.mean(0)) < 0.05
     print("\nfit: " + props.last_fit_summary)
+    # fitted hands record their scan's path too, but are not scans: selected along
+    # with the scans, they are neither fitted nor counted as scans
+    for o in hands + scans:
+        o.select_set(True)
+    assert sorted(o.name for o in operators._scan_objects(bpy.context)) == sorted(
+        o.name for o in scans)
+    assert not scene_build.is_scan(hands[0]) and scene_build.is_scan(scans[0])
+    for h in hands:
+        h.select_set(False)
 
     # export the personalized hand through hs_export_hand
     glb = str(tmp_path / "hand.glb")
