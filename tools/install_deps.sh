@@ -17,7 +17,7 @@ build_pkgs=(cmake make gcc g++ pkg-config
 )
 test_pkgs=(clang libclang-rt-14-dev  # libFuzzer and sanitizers for fuzz targets
   blender python3-numpy python3-pytest  # the add-on's tests run in the real Blender
-  xvfb xauth imagemagick)            # the UI under Xvfb (xvfb-run needs xauth), picture checks
+  xvfb xauth xdotool imagemagick)    # the UI under Xvfb (xvfb-run needs xauth; input via xdotool), picture checks
 
 pkgs=("${build_pkgs[@]}")
 if [ "$what" = experiments ]; then pkgs+=(python3-matplotlib)   # plots of the experiment report

@@ -1,15 +1,16 @@
 """Screenshot of the add-on's sidebar panel in the real Blender UI (run under Xvfb
 by tools/panel_screenshot.sh, which documents the command).
 
-    blender --factory-startup --enable-event-simulate --python-exit-code 1 \
+    blender --factory-startup --python-exit-code 1 \
         --python tools/panel_screenshot.py -- ADDON_ZIP OUT.png
 
 Installs the add-on, then, as a user would through the panel's operators:
 imports a small synthetic dataset (3 subjects x 2 frames), learns a K = 4 model
 from it, draws a random hand, fits the model to one subject's scans, and frames
 the model hand from the back. Opens the sidebar, brings the "Handshape" tab to
-the front (mouse wheel over the tab strip, widens the sidebar by dragging its
-edge: both simulated events, as Blender 3.4 has no API for them) and saves a
+the front (mouse wheel over the tab strip) and widens the sidebar (dragging its
+edge), both with real X events from xdotool as Blender 3.4 has no API for them,
+and saves a
 screenshot of the 3D viewport area with its sidebar to OUT.png. Exits 0 on
 success, 1 otherwise.
 """
@@ -64,14 +65,14 @@ def steps(out):
     for edge in (2, 0, 4, -2, 6):
         win, area, ui, main = xvfb_ui.main_view3d()
         x, y = ui.x + edge, ui.y + ui.height // 2
-        win.event_simulate('MOUSEMOVE', 'NOTHING', x=x, y=y)
+        xvfb_ui.mouse_move(win, x, y)
         yield 0.1
-        win.event_simulate('LEFTMOUSE', 'PRESS', x=x, y=y)
+        xvfb_ui.xdo("mousedown", 1)
         yield 0.1
         for dx in range(20, 141, 20):
-            win.event_simulate('MOUSEMOVE', 'NOTHING', x=x - dx, y=y)
+            xvfb_ui.mouse_move(win, x - dx, y)
             yield 0.05
-        win.event_simulate('LEFTMOUSE', 'RELEASE', x=x - 140, y=y)
+        xvfb_ui.xdo("mouseup", 1)
         yield 0.3
         win, area, ui, main = xvfb_ui.main_view3d()
         if ui.width > width0 + 50:
@@ -81,7 +82,7 @@ def steps(out):
     with xvfb_ui.override():
         bpy.ops.view3d.view_axis(type='TOP')
         bpy.ops.view3d.view_selected()
-    win.event_simulate('MOUSEMOVE', 'NOTHING', x=main.x + 10, y=main.y + 10)
+    xvfb_ui.mouse_move(win, main.x + 10, main.y + 10)
     yield from settle()
     with xvfb_ui.override(area=area):
         bpy.ops.screen.screenshot_area(filepath=out)

@@ -13,7 +13,7 @@ TMP=$(mktemp -d)
 trap 'rm -rf "$TMP"' EXIT
 export BLENDER_USER_SCRIPTS="$TMP/scripts" BLENDER_USER_CONFIG="$TMP/config"
 mkdir -p "$BLENDER_USER_SCRIPTS/addons" "$BLENDER_USER_CONFIG"
-xvfb-run -a -s "-screen 0 1440x1100x24" "$BLENDER" --factory-startup --enable-event-simulate \
-    --python-exit-code 1 --python "$ROOT/tools/panel_screenshot.py" -- "$ZIP" "$OUT" \
+xvfb-run -a -s "-screen 0 1440x1100x24" "$BLENDER" --factory-startup --python-exit-code 1 \
+    --python "$ROOT/tools/panel_screenshot.py" -- "$ZIP" "$OUT" \
     >"$TMP/log" 2>&1 || { cat "$TMP/log"; echo "panel_screenshot.sh: FAILED" >&2; exit 1; }
 grep "^panel_screenshot:" "$TMP/log"

@@ -6,15 +6,17 @@ bpy.app.timers callback that resumes the generator, waits the number of
 seconds it yields, and exits Blender with 0 when it returns, 1 on an exception
 (os._exit: Blender's own exit would wait for the UI).
 
-Blender 3.4 cannot switch the sidebar's tab from Python (no
-Region.active_panel_category), so `show_handshape_tab` scrolls the mouse wheel
-over the sidebar's tab strip with Window.event_simulate, as a user would: Blender
-must run with --enable-event-simulate (which also makes it ignore real input).
-Whether the tab is showing is told by a draw function appended to the
-Handshape panel: Blender calls it only when it draws the panel.
+Input goes in as a user's would: real X events from xdotool (XTEST) at the
+pointer's position; Blender 3.4 cannot switch the sidebar's tab from Python (no
+Region.active_panel_category), so `show_handshape_tab` turns the mouse wheel over
+the sidebar's tab strip. Whether the tab is showing is told by a draw function
+appended to the Handshape panel: Blender calls it only when it draws the panel.
+(Window.event_simulate would need --enable-event-simulate, with which Blender's
+main loop never sleeps: a core at 100 %, which distorts any timing.)
 """
 
 import os
+import subprocess
 import sys
 import time
 import traceback
@@ -64,11 +66,53 @@ def override(area=None, region=None):
                                      region=region or main)
 
 
+def xdo(*args):
+    """Run xdotool (X events through XTEST, on $DISPLAY)."""
+    subprocess.run(["xdotool"] + [str(a) for a in args], check=True, timeout=20,
+                   stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+
+
+def _window_origin(win):
+    """Top-left corner of Blender's X window on the screen."""
+    out = subprocess.run(["xdotool", "search", "--class", "blender"], check=True, timeout=20,
+                         stdout=subprocess.PIPE, text=True).stdout.split()
+    best = None
+    for wid in out:
+        geo = subprocess.run(["xdotool", "getwindowgeometry", "--shell", wid], timeout=20,
+                             stdout=subprocess.PIPE, text=True).stdout
+        g = dict(line.split("=", 1) for line in geo.split() if "=" in line)
+        if int(g.get("WIDTH", 0)) == win.width and int(g.get("HEIGHT", 0)) == win.height:
+            best = (int(g["X"]), int(g["Y"]))
+    if best is None:
+        raise RuntimeError("Blender's X window was not found")
+    return best
+
+
+def screen_xy(win, x, y):
+    """Blender window coordinates (origin bottom left) -> X screen coordinates."""
+    ox, oy = _window_origin(win)
+    return ox + int(x), oy + win.height - int(y)
+
+
+def mouse_move(win, x, y):
+    xdo("mousemove", *screen_xy(win, x, y))
+
+
+def wheel(win, x, y, down=True):
+    xdo("mousemove", *screen_xy(win, x, y))
+    xdo("click", 5 if down else 4)
+
+
+def key(win, x, y, name):
+    """Press and release a key with the pointer at (x, y) (Xvfb has no window
+    manager: the keyboard goes to the window under the pointer)."""
+    xdo("mousemove", *screen_xy(win, x, y))
+    xdo("key", name)
+
+
 def show_handshape_tab(max_steps=24):
     """Generator: open the sidebar of the main 3D viewport and bring its
     "Handshape" tab to the front. Raises RuntimeError if that fails."""
-    if "--enable-event-simulate" not in sys.argv:
-        raise RuntimeError("run Blender with --enable-event-simulate")
     from handshape import panels
     seen = []
 
@@ -89,10 +133,7 @@ def show_handshape_tab(max_steps=24):
             win, area, ui, _main = main_view3d()
             # the tab strip runs along the sidebar's right edge; the wheel over it
             # moves to the next (down) / previous (up) tab
-            x, y = ui.x + ui.width - 8, ui.y + ui.height // 2
-            win.event_simulate('MOUSEMOVE', 'NOTHING', x=x, y=y)
-            win.event_simulate('WHEELDOWNMOUSE' if step < max_steps // 3 else 'WHEELUPMOUSE',
-                               'PRESS', x=x, y=y)
+            wheel(win, ui.x + ui.width - 8, ui.y + ui.height // 2, down=step < max_steps // 3)
         raise RuntimeError("the Handshape tab did not come to the front")
     finally:
         panels.HANDSHAPE_PT_main.remove(hook)
