@@ -20,7 +20,6 @@ from . import binding, scene_build
 # ---------------------------------------------------------------------------
 
 library_error = ""  # set by __init__.register when the library cannot be loaded
-last_learn_pacing = {}  # of the last modal learn: reports shown, seconds the worker waited for the UI
 _models = {}        # abs path ("" = template) -> (mtime, binding.Model)
 
 
@@ -347,68 +346,7 @@ def _output_path(path):
 
 
 UI_UPDATE_INTERVAL = 0.5   # s: shortest time between two progress redraws while learning
-UI_WAIT_MAX = 0.5          # s: longest the worker waits for the UI to show a report
-MODAL_TICK = 0.02          # s: the learn operator's modal timer
-
-
-class PacedReports:
-    """UI-paced progress between a worker thread and the UI (plain Python: the
-    worker never touches bpy).
-
-    `on_report(info)` is the progress callback, on the worker thread; the library
-    calls it once per solver iteration / loaded frame, between its parallel
-    sections. Every `interval` seconds it hands the report to the UI and waits
-    (GIL released) until the UI has shown it, at most `wait_max`: the redraw then
-    does not compete for the cores with the solver's threads. Under software
-    OpenGL (Xvfb / llvmpipe, 2 cores) a sidebar + status bar redraw costs 30-60 ms
-    alone and about twice as much with learning running beside it
-    (docs/blender.md, "UI latency").
-
-    The UI, on each modal timer tick: `release()` (a tick after showing a report
-    Blender has drawn it: let the worker go on), then `take()` the next report
-    to show, if any, and `shown()` once it has tagged the redraw."""
-
-    def __init__(self, interval=UI_UPDATE_INTERVAL, wait_max=UI_WAIT_MAX):
-        self.interval = interval
-        self.wait_max = wait_max
-        self.stopped = False
-        self._event = threading.Event()
-        self._pending = None
-        self._last = 0.0
-        self._showing = False
-        self.waits = 0          # reports handed to the UI
-        self.waited = 0.0       # seconds the worker spent waiting for the UI
-        self.timeouts = 0       # waits that ran into wait_max
-
-    def on_report(self, info):
-        now = time.perf_counter()
-        if self.stopped or now - self._last < self.interval:
-            return False
-        self._last = now
-        self._event.clear()
-        self._pending = info
-        if not self._event.wait(self.wait_max):
-            self.timeouts += 1
-        self.waits += 1
-        self.waited += time.perf_counter() - now
-        return False
-
-    def take(self):
-        info, self._pending = self._pending, None
-        return info
-
-    def shown(self):
-        self._showing = True
-
-    def release(self):
-        if self._showing:
-            self._showing = False
-            self._event.set()
-
-    def stop(self):
-        """No more waiting (cancel, finish)."""
-        self.stopped = True
-        self._event.set()
+MODAL_TICK = 0.1           # s: the learn operator's modal timer
 
 
 class HANDSHAPE_OT_learn(_LibraryOperator, bpy.types.Operator):
@@ -445,11 +383,11 @@ class HANDSHAPE_OT_learn(_LibraryOperator, bpy.types.Operator):
             return False
         return True
 
-    def _prepare(self, context, callback=None):
+    def _prepare(self, context):
         colls = learn_collections(context)
         self.folder, self.tmpdir = make_learn_dataset(colls)
         self.out_path = _output_path(self.filepath or _props(context).learn_output)
-        self.progress = binding.Progress(callback)
+        self.progress = binding.Progress()
         self.result = None
         self.error = None
         self.t0 = time.perf_counter()
@@ -522,9 +460,10 @@ class HANDSHAPE_OT_learn(_LibraryOperator, bpy.types.Operator):
     def invoke(self, context, event):
         if bpy.app.background:
             return self.execute(context)
-        self._paced = PacedReports()
+        self._shown = None     # the last report shown
+        self._shown_at = 0.0
         try:
-            self._prepare(context, callback=self._paced.on_report)
+            self._prepare(context)
         except (OSError, binding.HandshapeError) as e:
             self.report({'ERROR'}, "Cannot prepare the dataset: %s" % e)
             return {'CANCELLED'}
@@ -544,20 +483,22 @@ class HANDSHAPE_OT_learn(_LibraryOperator, bpy.types.Operator):
 
     def modal(self, context, event):
         props = _props(context)
-        paced = self._paced
         if (event.type == 'ESC' and event.value == 'PRESS') or props.learn_cancel:
             if not self.progress.cancel_requested:
                 self.progress.cancel()
-                paced.stop()
                 props.learn_status = "Cancelling..."
                 _tag_sidebar_redraw(context)
         if event.type == 'TIMER':
-            paced.release()
-            # Show a new report. Only the sidebar and the status bar are redrawn:
-            # a redraw of the whole 3D viewport costs 0.2-0.6 s under software
-            # OpenGL, and the UI does nothing else meanwhile.
-            last = paced.take()
-            if last is not None:
+            # Show the latest report (the worker's callback keeps it in
+            # progress.last) when it is new, at most every UI_UPDATE_INTERVAL, and
+            # redraw only the sidebar and the status bar: each redraw blocks the UI
+            # thread, and under software OpenGL (Xvfb / llvmpipe) one costs 50-140 ms
+            # for the sidebar and 0.2-0.9 s for the 3D viewport (docs/blender.md).
+            last = self.progress.last
+            now = time.perf_counter()
+            if (last is not None and last is not self._shown
+                    and now - self._shown_at >= UI_UPDATE_INTERVAL):
+                self._shown, self._shown_at = last, now
                 frac = _progress_fraction(last)
                 props.learn_progress = frac
                 if not self.progress.cancel_requested:
@@ -569,12 +510,7 @@ class HANDSHAPE_OT_learn(_LibraryOperator, bpy.types.Operator):
                     context.workspace.status_text_set("Handshape learning: " + props.learn_status
                                                       + "  (Esc to cancel)")
                 _tag_sidebar_redraw(context)
-                paced.shown()
             if not self._thread.is_alive():
-                paced.stop()
-                global last_learn_pacing
-                last_learn_pacing = dict(reports=paced.waits, waited=paced.waited,
-                                         timeouts=paced.timeouts)
                 wm = context.window_manager
                 wm.event_timer_remove(self._timer)
                 wm.progress_end()
@@ -587,7 +523,6 @@ class HANDSHAPE_OT_learn(_LibraryOperator, bpy.types.Operator):
         """Blender ends the modal operator (a file is loaded, the window closes):
         stop learning; the worker ends at the library's next progress report."""
         self.progress.cancel()
-        self._paced.stop()
         context.window_manager.event_timer_remove(self._timer)
         context.window_manager.progress_end()
         props = _props(context)

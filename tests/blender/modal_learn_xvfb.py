@@ -164,13 +164,6 @@ def steps():
           "hand loaded, the viewport redrawn): max %.1f ms"
           % (threads, dt, n, med, p95, mx, ns, 1e3 * STALL, stall_med, 100 * busy,
              stats(after)[3]))
-    from handshape import operators
-    pacing = operators.last_learn_pacing
-    print("PACING: %d reports shown; the worker waited %.2f s in all for the UI (%d waits ran "
-          "into the %.1f s limit)" % (pacing["reports"], pacing["waited"], pacing["timeouts"],
-                                     operators.UI_WAIT_MAX))
-    if n < 10:
-        fail("too few ticks (%d) to measure" % n)
     # The target is a max of 100 ms. Under Xvfb (software OpenGL, 2 shared
     # cores) one redraw of the sidebar costs 50-140 ms with Blender otherwise idle
     # (the REDRAW line), so neither the max nor p95 (about 5 % of the ticks are
