@@ -66,7 +66,7 @@ def _hand_object(context):
 
 
 def _scan_objects(context):
-    return [o for o in context.selected_objects if o.get(scene_build.PROP_SCAN)]
+    return [o for o in context.selected_objects if scene_build.is_scan(o)]
 
 
 class _LibraryOperator:
@@ -268,6 +268,34 @@ class HANDSHAPE_OT_animate_modes(_HandOperator, bpy.types.Operator):
         return {'FINISHED'}
 
 
+class HANDSHAPE_OT_build_inspector(_HandOperator, bpy.types.Operator):
+    """Build the shape-mode inspector beside the model hand: one row per mode, columns
+    at -3 sigma / mean / +3 sigma, and an orthographic camera framing the grid"""
+    bl_idname = "handshape.build_inspector"
+    bl_label = "Build Mode Grid"
+    bl_options = {'REGISTER', 'UNDO'}
+
+    labels: BoolProperty(name="Labels", default=True,
+                         description="Text objects naming the rows (modes) and columns")
+    set_camera: BoolProperty(
+        name="Set scene camera", default=True,
+        description="Make the grid's camera the scene camera and set the render height "
+                    "from the width to the grid's aspect")
+
+    def execute(self, context):
+        hand = _hand_object(context)
+        t0 = time.perf_counter()
+        copies, cam, (w, h) = scene_build.build_inspector(hand, labels=self.labels, camera=True)
+        if self.set_camera and cam is not None:
+            scene = context.scene
+            scene.camera = cam
+            if w > 0 and h > 0:
+                scene.render.resolution_y = max(4, int(round(scene.render.resolution_x * h / w)))
+        self.report({'INFO'}, "Mode grid: %d modes x 3 in %.2f s"
+                    % (len(copies) // 3, time.perf_counter() - t0))
+        return {'FINISHED'}
+
+
 # ---------------------------------------------------------------------------
 # 3. Learn
 # ---------------------------------------------------------------------------
@@ -317,6 +345,10 @@ def _output_path(path):
     return path
 
 
+UI_UPDATE_INTERVAL = 0.5   # s: shortest time between two progress redraws while learning
+MODAL_TICK = 0.1           # s: the learn operator's modal timer
+
+
 class HANDSHAPE_OT_learn(_LibraryOperator, bpy.types.Operator):
     """Learn a model from the ticked subject collections (hs_learn). Runs on a worker
     thread with progress in the panel and status bar; Esc cancels"""
@@ -359,25 +391,34 @@ class HANDSHAPE_OT_learn(_LibraryOperator, bpy.types.Operator):
         self.result = None
         self.error = None
         self.t0 = time.perf_counter()
-
-    def _run(self):
-        try:
-            with binding.Dataset.open(self.folder) as ds:
-                model = binding.learn(ds, components=self.components, iterations=self.iterations,
+        # what the worker thread reads: plain Python values, no RNA access off the
+        # main thread (a name without a leading '_' on an operator goes through RNA)
+        self._job = dict(folder=self.folder, out_path=self.out_path, progress=self.progress,
+                         options=dict(components=self.components, iterations=self.iterations,
                                       rounds=self.rounds, robust_scale=self.robust_scale,
-                                      max_points=self.max_points, threads=self.threads,
-                                      progress=self.progress)
+                                      max_points=self.max_points, threads=self.threads))
+        self._outcome = {}
+
+    def _run(self, background=False):
+        """Learn and save; the result or the error goes to self._outcome (read by
+        _finish on the main thread)."""
+        job, outcome = self._job, self._outcome
+        if background:
+            _lower_thread_priority()
+        try:
+            with binding.Dataset.open(job["folder"]) as ds:
+                model = binding.learn(ds, progress=job["progress"], **job["options"])
             try:
-                model.save(self.out_path)
+                model.save(job["out_path"])
             finally:
                 model.close()
-            self.result = self.out_path
-        except binding.HandshapeError as e:
-            self.error = e
-        except Exception as e:  # an unexpected Python error must not kill the thread silently
-            self.error = e
+            outcome["result"] = job["out_path"]
+        except Exception as e:  # library errors, and no unexpected error may vanish silently
+            outcome["error"] = e
 
     def _finish(self, context):
+        self.result = self._outcome.get("result")
+        self.error = self._outcome.get("error")
         props = _props(context)
         props.learn_running = False
         props.learn_cancel = False
@@ -419,6 +460,8 @@ class HANDSHAPE_OT_learn(_LibraryOperator, bpy.types.Operator):
     def invoke(self, context, event):
         if bpy.app.background:
             return self.execute(context)
+        self._shown = None     # the last report shown
+        self._shown_at = 0.0
         try:
             self._prepare(context)
         except (OSError, binding.HandshapeError) as e:
@@ -429,33 +472,44 @@ class HANDSHAPE_OT_learn(_LibraryOperator, bpy.types.Operator):
         props.learn_cancel = False
         props.learn_progress = 0.0
         props.learn_status = "Starting"
-        self._thread = threading.Thread(target=self._run, name="handshape-learn", daemon=True)
+        self._thread = threading.Thread(target=self._run, kwargs={"background": True},
+                                        name="handshape-learn", daemon=True)
         self._thread.start()
         wm = context.window_manager
-        self._timer = wm.event_timer_add(0.1, window=context.window)
+        self._timer = wm.event_timer_add(MODAL_TICK, window=context.window)
         wm.progress_begin(0.0, 1.0)
         wm.modal_handler_add(self)
         return {'RUNNING_MODAL'}
 
     def modal(self, context, event):
         props = _props(context)
-        if event.type == 'ESC' or props.learn_cancel:
-            self.progress.cancel()
-            props.learn_status = "Cancelling..."
+        if (event.type == 'ESC' and event.value == 'PRESS') or props.learn_cancel:
+            if not self.progress.cancel_requested:
+                self.progress.cancel()
+                props.learn_status = "Cancelling..."
+                _tag_sidebar_redraw(context)
         if event.type == 'TIMER':
+            # Show the latest report (the worker's callback keeps it in
+            # progress.last) when it is new, at most every UI_UPDATE_INTERVAL, and
+            # redraw only the sidebar and the status bar: each redraw blocks the UI
+            # thread, and under software OpenGL (Xvfb / llvmpipe) one costs 50-140 ms
+            # for the sidebar and 0.2-0.9 s for the 3D viewport (docs/blender.md).
             last = self.progress.last
-            if last:
+            now = time.perf_counter()
+            if (last is not None and last is not self._shown
+                    and now - self._shown_at >= UI_UPDATE_INTERVAL):
+                self._shown, self._shown_at = last, now
                 frac = _progress_fraction(last)
                 props.learn_progress = frac
-                props.learn_status = "%s %d/%d  cost %.4g  %.1f s" % (
-                    last["stage"], last["step"], last["total"], last["cost"], last["elapsed"])
+                if not self.progress.cancel_requested:
+                    props.learn_status = "%s %d/%d  cost %.4g  %.1f s" % (
+                        last["stage"], last["step"], last["total"], last["cost"],
+                        last["elapsed"])
                 context.window_manager.progress_update(frac)
                 if context.workspace:
                     context.workspace.status_text_set("Handshape learning: " + props.learn_status
                                                       + "  (Esc to cancel)")
-            for area in context.screen.areas if context.screen else []:
-                if area.type == 'VIEW_3D':
-                    area.tag_redraw()
+                _tag_sidebar_redraw(context)
             if not self._thread.is_alive():
                 wm = context.window_manager
                 wm.event_timer_remove(self._timer)
@@ -464,6 +518,39 @@ class HANDSHAPE_OT_learn(_LibraryOperator, bpy.types.Operator):
                     context.workspace.status_text_set(None)
                 return self._finish(context)
         return {'PASS_THROUGH'}
+
+    def cancel(self, context):
+        """Blender ends the modal operator (a file is loaded, the window closes):
+        stop learning; the worker ends at the library's next progress report."""
+        self.progress.cancel()
+        context.window_manager.event_timer_remove(self._timer)
+        context.window_manager.progress_end()
+        props = _props(context)
+        props.learn_running = False
+        props.learn_status = "Cancelled"
+
+
+def _tag_sidebar_redraw(context):
+    """Redraw the sidebar (N panel) of every 3D viewport, not the viewport itself."""
+    for win in context.window_manager.windows:
+        for area in win.screen.areas:
+            if area.type == 'VIEW_3D':
+                for region in area.regions:
+                    if region.type == 'UI':
+                        region.tag_redraw()
+
+
+def _lower_thread_priority(increment=10):
+    """Lower the calling thread's CPU priority (Linux: the nice value is per
+    thread; threads it starts, such as the solver's, inherit it), so that
+    Blender's UI thread and the OpenGL driver's threads win the cores while
+    learning runs in the background. No-op where unsupported."""
+    try:
+        tid = threading.get_native_id()
+        os.setpriority(os.PRIO_PROCESS, tid, min(19, os.getpriority(os.PRIO_PROCESS, tid)
+                                                + increment))
+    except (AttributeError, OSError):
+        pass
 
 
 def _progress_fraction(p):
@@ -626,7 +713,8 @@ def menu_export(self, context):
 classes = (
     HANDSHAPE_OT_import_scans, HANDSHAPE_OT_import_dataset, HANDSHAPE_OT_load_model,
     HANDSHAPE_OT_load_template, HANDSHAPE_OT_reset_shape, HANDSHAPE_OT_random_shape,
-    HANDSHAPE_OT_animate_modes, HANDSHAPE_OT_learn, HANDSHAPE_OT_learn_cancel, HANDSHAPE_OT_fit,
+    HANDSHAPE_OT_animate_modes, HANDSHAPE_OT_build_inspector, HANDSHAPE_OT_learn,
+    HANDSHAPE_OT_learn_cancel, HANDSHAPE_OT_fit,
     HANDSHAPE_OT_export_hand,
 )
 

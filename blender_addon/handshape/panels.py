@@ -39,7 +39,7 @@ class HANDSHAPE_PT_scans(_Panel, bpy.types.Panel):
                      icon='IMPORT')
         col.operator(operators.HANDSHAPE_OT_import_dataset.bl_idname, text="Import Dataset Folder",
                      icon='FILE_FOLDER')
-        n = sum(1 for o in context.scene.objects if o.get(scene_build.PROP_SCAN))
+        n = sum(1 for o in context.scene.objects if scene_build.is_scan(o))
         layout.label(text="%d scan objects in the scene" % n)
 
 
@@ -65,7 +65,9 @@ class HANDSHAPE_PT_model(_Panel, bpy.types.Panel):
             row = layout.row(align=True)
             row.operator(operators.HANDSHAPE_OT_reset_shape.bl_idname, text="Reset")
             row.operator(operators.HANDSHAPE_OT_random_shape.bl_idname, text="Random")
-            layout.operator(operators.HANDSHAPE_OT_animate_modes.bl_idname, icon='ANIM')
+            row = layout.row(align=True)
+            row.operator(operators.HANDSHAPE_OT_animate_modes.bl_idname, icon='ANIM')
+            row.operator(operators.HANDSHAPE_OT_build_inspector.bl_idname, icon='MESH_GRID')
 
 
 class HANDSHAPE_PT_learn(_Panel, bpy.types.Panel):
