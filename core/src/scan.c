@@ -7,6 +7,7 @@
 #include "scan.h"
 
 #include "preprocess.h"
+#include "scratch.h"
 
 #include <dirent.h>
 #include <errno.h>
@@ -102,6 +103,7 @@ hs_status hs__scan_build(hs__scan_meta *meta, const char *name, const void *dept
     hs_status st = hs__pp_params_from_options(opt, &pp);
     hs__cloud pts = {0, NULL, NULL}, raw = {0, NULL, NULL};
     uint16_t *depth = NULL;
+    size_t depth_bytes = 0;
     uint8_t *mask = NULL;
     hs_scan *s = NULL;
     size_t num_raw = 0;
@@ -119,6 +121,7 @@ hs_status hs__scan_build(hs__scan_meta *meta, const char *name, const void *dept
         st = hs__png_decode_depth(depth_png, depth_size, depth_name, meta->width, meta->height, &depth,
                                   &w, &h);
         if (st != HS_OK) goto fail;
+        depth_bytes = sizeof(uint16_t) * (size_t)w * (size_t)h;
         if (mask_png) {
             st = hs__png_decode_mask(mask_png, mask_size, mask_name, meta->width, meta->height, &mask);
             if (st != HS_OK) goto fail;
@@ -167,7 +170,8 @@ hs_status hs__scan_build(hs__scan_meta *meta, const char *name, const void *dept
     *out = s;
     st = HS_OK;
 fail:
-    free(depth);
+    /* the depth image's block serves the thread's next frame (scratch.c) */
+    if (depth) hs__scratch_give(depth, depth_bytes);
     free(mask);
     hs__cloud_free(&pts);
     hs__cloud_free(&raw);

@@ -12,6 +12,7 @@
  * image data happens to be complete.
  */
 #include "scan.h"
+#include "scratch.h"
 
 #include <png.h>
 #include <setjmp.h>
@@ -180,7 +181,7 @@ static hs_status decode_png(png_ctx *c) {
         snprintf(c->msg, sizeof c->msg, "unexpected row size %zu", (size_t)png_get_rowbytes(png, info));
         png_longjmp(png, 1);
     }
-    c->pixels = malloc((size_t)w * h * bpp);
+    c->pixels = kind == 16 ? hs__scratch_take((size_t)w * h * bpp) : malloc((size_t)w * h * bpp);
     c->rows = malloc(sizeof(png_bytep) * h);
     if (!c->pixels || !c->rows) {
         st = HS_ERR_NO_MEMORY;
