@@ -422,6 +422,7 @@ class HANDSHAPE_OT_learn(_LibraryOperator, bpy.types.Operator):
         props = _props(context)
         props.learn_running = False
         props.learn_cancel = False
+        _tag_sidebar_redraw(context)  # the panels' normal layout again
         if self.tmpdir:
             import shutil
             shutil.rmtree(self.tmpdir, ignore_errors=True)
@@ -462,6 +463,7 @@ class HANDSHAPE_OT_learn(_LibraryOperator, bpy.types.Operator):
             return self.execute(context)
         self._shown = None     # the last report shown
         self._shown_at = 0.0
+        self._panel_due = False  # the sidebar is to be redrawn at the next modal tick
         try:
             self._prepare(context)
         except (OSError, binding.HandshapeError) as e:
@@ -472,9 +474,13 @@ class HANDSHAPE_OT_learn(_LibraryOperator, bpy.types.Operator):
         props.learn_cancel = False
         props.learn_progress = 0.0
         props.learn_status = "Starting"
+        # The panels switch to their minimal layout now; the worker starts at the
+        # first modal tick, after that redraw, so that the redraw does not compete
+        # with the start of learning (loading the dataset) for the cores.
+        _tag_sidebar_redraw(context)
         self._thread = threading.Thread(target=self._run, kwargs={"background": True},
                                         name="handshape-learn", daemon=True)
-        self._thread.start()
+        self._started = False
         wm = context.window_manager
         self._timer = wm.event_timer_add(MODAL_TICK, window=context.window)
         wm.progress_begin(0.0, 1.0)
@@ -494,22 +500,30 @@ class HANDSHAPE_OT_learn(_LibraryOperator, bpy.types.Operator):
             # redraw only the sidebar and the status bar: each redraw blocks the UI
             # thread, and under software OpenGL (Xvfb / llvmpipe) one costs 50-140 ms
             # for the sidebar and 0.2-0.9 s for the 3D viewport (docs/blender.md).
+            # The status bar and the sidebar are redrawn at two successive modal
+            # ticks, not together: one frame costs roughly the sum of its regions
+            # plus a fixed cost, so two smaller frames keep the longest UI stall
+            # shorter than one frame with both.
+            if not self._started:
+                self._started = True
+                self._thread.start()
+                return {'PASS_THROUGH'}
             last = self.progress.last
             now = time.perf_counter()
-            if (last is not None and last is not self._shown
+            if self._panel_due:
+                self._panel_due = False
+                _tag_sidebar_redraw(context)
+            elif (last is not None and last is not self._shown
                     and now - self._shown_at >= UI_UPDATE_INTERVAL):
                 self._shown, self._shown_at = last, now
                 frac = _progress_fraction(last)
                 props.learn_progress = frac
                 if not self.progress.cancel_requested:
-                    props.learn_status = "%s %d/%d  cost %.4g  %.1f s" % (
-                        last["stage"], last["step"], last["total"], last["cost"],
-                        last["elapsed"])
+                    props.learn_status = _report_text(last)
                 context.window_manager.progress_update(frac)
                 if context.workspace:
-                    context.workspace.status_text_set("Handshape learning: " + props.learn_status
-                                                      + "  (Esc to cancel)")
-                _tag_sidebar_redraw(context)
+                    context.workspace.status_text_set(_status_bar_text(props.learn_status))
+                self._panel_due = True
             if not self._thread.is_alive():
                 wm = context.window_manager
                 wm.event_timer_remove(self._timer)
@@ -523,11 +537,25 @@ class HANDSHAPE_OT_learn(_LibraryOperator, bpy.types.Operator):
         """Blender ends the modal operator (a file is loaded, the window closes):
         stop learning; the worker ends at the library's next progress report."""
         self.progress.cancel()
+        if not self._started and self.tmpdir:  # the worker never started: nothing reads it
+            import shutil
+            shutil.rmtree(self.tmpdir, ignore_errors=True)
         context.window_manager.event_timer_remove(self._timer)
         context.window_manager.progress_end()
         props = _props(context)
         props.learn_running = False
         props.learn_status = "Cancelled"
+        _tag_sidebar_redraw(context)
+
+
+def _report_text(last):
+    """A progress report (binding.Progress.last) as the panel's status line."""
+    return "%s %d/%d  cost %.4g  %.1f s" % (last["stage"], last["step"], last["total"],
+                                            last["cost"], last["elapsed"])
+
+
+def _status_bar_text(status):
+    return "Handshape learning: " + status + "  (Esc to cancel)"
 
 
 def _tag_sidebar_redraw(context):
@@ -719,14 +747,31 @@ classes = (
 )
 
 
+@bpy.app.handlers.persistent
+def _clear_stale_learn_state(_dummy=None):
+    """After a file is loaded no learn job runs for it (Blender ended the modal
+    operator of the previous file); a .blend saved while learning ran still has
+    learn_running set, which would keep the panels in their minimal layout and
+    the Learn operator disabled."""
+    for scene in bpy.data.scenes:
+        props = getattr(scene, "handshape", None)
+        if props is not None and props.learn_running:
+            props.learn_running = False
+            props.learn_cancel = False
+            props.learn_status = "Interrupted (the file was saved while learning ran)"
+
+
 def register():
     for c in classes:
         bpy.utils.register_class(c)
     bpy.types.TOPBAR_MT_file_import.append(menu_import)
     bpy.types.TOPBAR_MT_file_export.append(menu_export)
+    bpy.app.handlers.load_post.append(_clear_stale_learn_state)
 
 
 def unregister():
+    if _clear_stale_learn_state in bpy.app.handlers.load_post:
+        bpy.app.handlers.load_post.remove(_clear_stale_learn_state)
     bpy.types.TOPBAR_MT_file_export.remove(menu_export)
     bpy.types.TOPBAR_MT_file_import.remove(menu_import)
     for c in reversed(classes):

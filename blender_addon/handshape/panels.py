@@ -1,4 +1,11 @@
-"""Sidebar (N) panels, tab "Handshape": Scans / Model / Learn / Fit / Export."""
+"""Sidebar (N) panels, tab "Handshape": Scans / Model / Learn / Fit / Export.
+
+While a learn job runs (Scene.handshape.learn_running) the tab draws a minimal
+layout: the main panel one line, the Learn panel only the progress bar, the status
+and Cancel; the other panels (Scans, Model, Fit, Export) are hidden (their poll
+fails). The learn operator redraws the sidebar for each progress report, and under
+software OpenGL (Xvfb / llvmpipe) a redraw's cost grows with what it draws, text
+most of all (docs/blender.md, "UI latency")."""
 
 import bpy
 
@@ -9,6 +16,19 @@ class _Panel:
     bl_space_type = 'VIEW_3D'
     bl_region_type = 'UI'
     bl_category = "Handshape"
+
+
+def _learning(context):
+    scene = context.scene
+    return scene is not None and scene.handshape.learn_running
+
+
+class _HiddenWhileLearning(_Panel):
+    """Scans / Model / Fit / Export: hidden while a learn job runs."""
+
+    @classmethod
+    def poll(cls, context):
+        return not _learning(context)
 
 
 class HANDSHAPE_PT_main(_Panel, bpy.types.Panel):
@@ -23,12 +43,14 @@ class HANDSHAPE_PT_main(_Panel, bpy.types.Panel):
             for line in _wrap(operators.library_error, 40):
                 box.label(text=line)
             box.label(text="Set the path in the add-on preferences")
+        elif _learning(context):
+            layout.label(text="Learning: the other tools return after it")
         else:
             from . import binding
             layout.label(text="libhandshape %s" % binding.version_string(), icon='HAND')
 
 
-class HANDSHAPE_PT_scans(_Panel, bpy.types.Panel):
+class HANDSHAPE_PT_scans(_HiddenWhileLearning, bpy.types.Panel):
     bl_label = "Scans"
     bl_parent_id = "HANDSHAPE_PT_main"
 
@@ -43,7 +65,7 @@ class HANDSHAPE_PT_scans(_Panel, bpy.types.Panel):
         layout.label(text="%d scan objects in the scene" % n)
 
 
-class HANDSHAPE_PT_model(_Panel, bpy.types.Panel):
+class HANDSHAPE_PT_model(_HiddenWhileLearning, bpy.types.Panel):
     bl_label = "Model"
     bl_parent_id = "HANDSHAPE_PT_main"
 
@@ -77,6 +99,12 @@ class HANDSHAPE_PT_learn(_Panel, bpy.types.Panel):
     def draw(self, context):
         layout = self.layout
         props = context.scene.handshape
+        if props.learn_running:
+            # the minimal layout: this is what each progress report redraws
+            layout.prop(props, "learn_progress", text="Progress", slider=True)
+            layout.label(text=props.learn_status)
+            layout.operator(operators.HANDSHAPE_OT_learn_cancel.bl_idname, icon='CANCEL')
+            return
         colls = [c for c in bpy.data.collections if c.get(scene_build.PROP_SUBJECT_DIR)]
         if not colls:
             layout.label(text="Import scans of 2+ subjects")
@@ -84,18 +112,13 @@ class HANDSHAPE_PT_learn(_Panel, bpy.types.Panel):
         for c in colls:
             col.prop(c, "handshape_learn", text=c.name)
         layout.prop(props, "learn_output", text="Save to")
-        if props.learn_running:
-            layout.prop(props, "learn_progress", text="Progress", slider=True)
+        layout.operator_context = 'INVOKE_DEFAULT'
+        layout.operator(operators.HANDSHAPE_OT_learn.bl_idname, icon='PLAY')
+        if props.learn_status:
             layout.label(text=props.learn_status)
-            layout.operator(operators.HANDSHAPE_OT_learn_cancel.bl_idname, icon='CANCEL')
-        else:
-            layout.operator_context = 'INVOKE_DEFAULT'
-            layout.operator(operators.HANDSHAPE_OT_learn.bl_idname, icon='PLAY')
-            if props.learn_status:
-                layout.label(text=props.learn_status)
 
 
-class HANDSHAPE_PT_fit(_Panel, bpy.types.Panel):
+class HANDSHAPE_PT_fit(_HiddenWhileLearning, bpy.types.Panel):
     bl_label = "Fit"
     bl_parent_id = "HANDSHAPE_PT_main"
 
@@ -110,7 +133,7 @@ class HANDSHAPE_PT_fit(_Panel, bpy.types.Panel):
                 layout.label(text=line)
 
 
-class HANDSHAPE_PT_export(_Panel, bpy.types.Panel):
+class HANDSHAPE_PT_export(_HiddenWhileLearning, bpy.types.Panel):
     bl_label = "Export"
     bl_parent_id = "HANDSHAPE_PT_main"
 

@@ -14,4 +14,4 @@ mkdir -p "$BLENDER_USER_SCRIPTS/addons" "$BLENDER_USER_CONFIG"
 xvfb-run -a -s "-screen 0 1280x800x24" "$BLENDER" --factory-startup --python-exit-code 1 \
     --python "$ROOT/tests/blender/modal_learn_xvfb.py" -- "$ZIP" \
     >"$TMP/log" 2>&1 || { cat "$TMP/log"; echo "run_xvfb.sh: FAILED" >&2; exit 1; }
-grep -E "^(IDLE|REDRAW|LEARNING|TARGET|CANCEL|MODAL OK)" "$TMP/log"
+grep -E "^(IDLE|REDRAW|LEARNING|STALLS|TARGET|CANCEL|MODAL OK)" "$TMP/log"

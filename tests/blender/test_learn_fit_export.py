@@ -31,6 +31,35 @@ def test_learn_blocking_end_to_end(clean_scene, dataset, tmp_path):
     assert [k.name for k in scene_build.mode_keys(hand)] == ["mode_2", "mode_3"]
 
 
+def test_learning_state_not_restored_from_file(clean_scene, tmp_path):
+    """A .blend saved while learning ran: after loading it no job runs, so the panels
+    are back to their normal layout and Learn is available again."""
+    props = bpy.context.scene.handshape
+    props.learn_running = True
+    path = str(tmp_path / "saved_while_learning.blend")
+    bpy.ops.wm.save_as_mainfile(filepath=path, copy=True)
+    bpy.ops.wm.open_mainfile(filepath=path)
+    props = bpy.context.scene.handshape
+    assert not props.learn_running and not props.learn_cancel
+    assert props.learn_status.startswith("Interrupted")
+
+
+def test_panels_minimal_while_learning(clean_scene):
+    """While learning runs only the main and Learn panels show (the sidebar redraw per
+    progress report stays cheap); afterwards all of them again."""
+    from handshape import panels
+    props = bpy.context.scene.handshape
+    hidden = (panels.HANDSHAPE_PT_scans, panels.HANDSHAPE_PT_model, panels.HANDSHAPE_PT_fit,
+              panels.HANDSHAPE_PT_export)
+    assert all(c.poll(bpy.context) for c in hidden)
+    props.learn_running = True
+    try:
+        assert not any(c.poll(bpy.context) for c in hidden)
+    finally:
+        props.learn_running = False
+    assert all(c.poll(bpy.context) for c in hidden)
+
+
 def test_learn_subset_of_collections(clean_scene, dataset, tmp_path):
     _import(dataset)
     bpy.data.collections["subject_002"].handshape_learn = False
