@@ -4,10 +4,11 @@
 # held-out subjects; writes results/report.md (+ PNG plots) from the runs.
 #   tools/run_experiments.sh [RESULTS_DIR]        (default: results/)
 # Size: HS_EXP_SUBJECTS (10), HS_EXP_FRAMES (3), HS_EXP_POINTS (500),
-# HS_EXP_KS ("2 4 6"). Subjects and poses for testing (first subject 1000)
-# are kept apart from those for learning. About 20 minutes on 2 cores with
-# the defaults; the issue's standard problem is HS_EXP_SUBJECTS=20
-# HS_EXP_FRAMES=5 HS_EXP_POINTS=1000 HS_EXP_KS=6.
+# HS_EXP_KS ("1 2 4 6 8 10": the error-vs-K sweep), HS_EXP_K (4: the K of
+# the frames and noise runs). Subjects and poses for testing (first subject
+# 1000) are kept apart from those for learning. About 45 minutes on 2 cores
+# with the defaults; the issue's standard problem is HS_EXP_SUBJECTS=20
+# HS_EXP_FRAMES=5 HS_EXP_POINTS=1000 HS_EXP_KS=6 HS_EXP_K=6.
 set -euo pipefail
 here="$(cd "$(dirname "$0")/.." && pwd)"
 out="$(realpath -m "${1:-$here/results}")"
@@ -15,7 +16,7 @@ cd "$here"
 tools/install_deps.sh experiments
 cmake -S . -B build -DCMAKE_BUILD_TYPE=Release >/dev/null
 cmake --build build -j"${HS_JOBS:-2}" --target bench_learn >/dev/null
-S="${HS_EXP_SUBJECTS:-10}" F="${HS_EXP_FRAMES:-3}" N="${HS_EXP_POINTS:-500}" KS="${HS_EXP_KS:-2 4 6}"
+S="${HS_EXP_SUBJECTS:-10}" F="${HS_EXP_FRAMES:-3}" N="${HS_EXP_POINTS:-500}" KS="${HS_EXP_KS:-1 2 4 6 8 10}"
 mkdir -p "$out/raw"
 data="$out/data"
 run() { # name, args...
@@ -29,7 +30,7 @@ for K in $KS; do
   run "partial_K$K" --components "$K" --test-frames 2
   run "complete_K$K" --components "$K" --test-frames 2 --clean --full
 done
-K4=$(echo "$KS" | awk '{print $(NF > 1 ? 2 : 1)}')
+K4="${HS_EXP_K:-4}"
 for T in 1 5; do run "partial_K${K4}_frames$T" --components "$K4" --test-frames "$T"; done
 run "partial_K${K4}_noise2" --components "$K4" --test-frames 2 --noise 2
 run "partial_K${K4}_kpnoise20" --components "$K4" --test-frames 2 --keypoint-noise 0.02
