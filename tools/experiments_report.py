@@ -54,7 +54,9 @@ def main(out):
         table("Error vs K, %s: posed true surface" % title, rows, "posed_mean")
         table("Error vs K, %s: neutral shape" % title, rows, "neutral_mean")
     if ks:
-        k4 = ks[1] if len(ks) > 1 else ks[0]
+        # the K of the frames / noise runs (HS_EXP_K): the one they are named with
+        named = sorted({int(m.group(1)) for n in runs for m in [re.match(r"partial_K(\d+)_frames1$", n)] if m})
+        k4 = named[0] if named else (ks[1] if len(ks) > 1 else ks[0])
         rows = [("%d frame%s" % (t, "s" if t > 1 else ""), n) for t, n in
                 ((1, "partial_K%d_frames1" % k4), (2, "partial_K%d" % k4), (5, "partial_K%d_frames5" % k4))]
         table("Personalization from 1, 2 and 5 frames (K = %d, partial): neutral shape" % k4, rows, "neutral_mean")
