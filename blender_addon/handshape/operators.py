@@ -157,12 +157,12 @@ def _finish_import(op, objs, errors, t0):
 # 2. Model
 # ---------------------------------------------------------------------------
 
-def load_model_into_scene(context, path, subdivision=True):
+def load_model_into_scene(context, path, subdivision=True, levels=None):
     model = get_model(path)
     name = "Handshape " + (os.path.splitext(os.path.basename(path))[0] if path else "template")
-    obj, rig = scene_build.build_model_hand(model, model_path=path, name=name,
-                                            subdivision=subdivision)
     props = _props(context)
+    obj, rig = scene_build.build_model_hand(model, model_path=path, name=name, subdivision=subdivision,
+                                            levels=levels if levels else props.subdivision_levels)
     props.model_path = path
     props.hand_object = obj.name
     for o in context.selected_objects:
@@ -181,11 +181,13 @@ class HANDSHAPE_OT_load_model(_LibraryOperator, bpy.types.Operator, ImportHelper
     filename_ext = ".hsm"
     filter_glob: StringProperty(default="*.hsm", options={'HIDDEN'})
     subdivision: BoolProperty(name="Subdivision preview", default=True)
+    levels: IntProperty(name="Levels", default=0, min=0, max=4,
+                        description="Preview subdivision levels (0: the panel's setting)")
 
     def execute(self, context):
         path = bpy.path.abspath(self.filepath)
         try:
-            obj, _rig, model = load_model_into_scene(context, path, self.subdivision)
+            obj, _rig, model = load_model_into_scene(context, path, self.subdivision, self.levels)
         except binding.HandshapeError as e:
             self.report({'ERROR'}, "Cannot load model: %s" % e)
             return {'CANCELLED'}
@@ -201,10 +203,12 @@ class HANDSHAPE_OT_load_template(_LibraryOperator, bpy.types.Operator):
     bl_options = {'REGISTER', 'UNDO'}
 
     subdivision: BoolProperty(name="Subdivision preview", default=True)
+    levels: IntProperty(name="Levels", default=0, min=0, max=4,
+                        description="Preview subdivision levels (0: the panel's setting)")
 
     def execute(self, context):
         try:
-            load_model_into_scene(context, "", self.subdivision)
+            load_model_into_scene(context, "", self.subdivision, self.levels)
         except binding.HandshapeError as e:
             self.report({'ERROR'}, "Cannot build the template: %s" % e)
             return {'CANCELLED'}

@@ -76,7 +76,11 @@ class HANDSHAPE_PT_model(_HiddenWhileLearning, bpy.types.Panel):
         row = layout.row(align=True)
         row.operator(operators.HANDSHAPE_OT_load_model.bl_idname, text="Load .hsm", icon='FILEBROWSER')
         row.operator(operators.HANDSHAPE_OT_load_template.bl_idname, text="Template")
-        layout.prop(props, "subdivision_preview")
+        row = layout.row(align=True)
+        row.prop(props, "subdivision_preview")
+        sub = row.row(align=True)
+        sub.active = props.subdivision_preview
+        sub.prop(props, "subdivision_levels")
         hand = bpy.data.objects.get(props.hand_object)
         if hand is not None:
             keys = scene_build.mode_keys(hand)

@@ -5,6 +5,17 @@ from bpy.props import (BoolProperty, FloatProperty, IntProperty, PointerProperty
                        StringProperty)
 
 
+def _update_preview_levels(props, _context):
+    """Apply a new level to the loaded hand's preview modifier, if it has one."""
+    obj = bpy.data.objects.get(props.hand_object)
+    if obj is None:
+        return
+    for mod in obj.modifiers:
+        if mod.type == 'SUBSURF':
+            mod.levels = props.subdivision_levels
+            mod.render_levels = max(2, props.subdivision_levels)
+
+
 class HandshapeSceneProperties(bpy.types.PropertyGroup):
     model_path: StringProperty(
         name="Model", subtype='FILE_PATH', default="",
@@ -20,6 +31,11 @@ class HandshapeSceneProperties(bpy.types.PropertyGroup):
     subdivision_preview: BoolProperty(
         name="Subdivision preview", default=True,
         description="Add a Subdivision Surface modifier to the loaded hand")
+    subdivision_levels: IntProperty(
+        name="Levels", default=1, min=1, max=4,
+        description="Subdivision levels of the preview (viewport; renders use at least 2); "
+                    "changing it updates the loaded hand",
+        update=lambda self, context: _update_preview_levels(self, context))
 
     # learning status (written by the learn operator, read by the panel)
     learn_running: BoolProperty(name="Learning", default=False)

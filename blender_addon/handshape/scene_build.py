@@ -290,7 +290,7 @@ def mode_scales(model):
     return [3.0 * float(s) if s > 0 else 1.0 for s in sigma[1:]]
 
 
-def build_model_hand(model, model_path="", name="Handshape hand", subdivision=True, coll=None):
+def build_model_hand(model, model_path="", name="Handshape hand", subdivision=True, coll=None, levels=1):
     """Mean hand (control mesh) + one shape key per mode k >= 2 + armature with
     vertex groups and an Armature modifier. Returns (mesh_obj, armature_obj)."""
     coll = coll or ensure_collection("Handshape model")
@@ -334,7 +334,7 @@ def build_model_hand(model, model_path="", name="Handshape hand", subdivision=Tr
     mod = obj.modifiers.new("Armature", 'ARMATURE')
     mod.object = rig
     if subdivision:
-        add_subdivision(obj)
+        add_subdivision(obj, levels=levels, render_levels=max(2, levels))
     return obj, rig
 
 

@@ -111,3 +111,24 @@ def test_corrupt_model_cancels(clean_scene, model_k3, tmp_path):
     assert res == {'CANCELLED'} and err
     assert not [o for o in bpy.data.objects if o.get(scene_build.PROP_KIND) == "model_hand"]
     assert call_op(bpy.ops.handshape.load_model, filepath=model_k3)[0] == {'FINISHED'}
+
+
+def test_subdivision_levels(clean_scene):
+    """The preview's subdivision level: the panel's setting, an operator's
+    own, and a change that updates the loaded hand."""
+    props = bpy.context.scene.handshape
+    props.subdivision_levels = 2
+    res, err = call_op(bpy.ops.handshape.load_template)
+    assert res == {'FINISHED'}, err
+    sub = [m for m in _hand().modifiers if m.type == 'SUBSURF'][0]
+    assert sub.levels == 2 and sub.render_levels == 2
+    props.subdivision_levels = 3
+    assert sub.levels == 3 and sub.render_levels == 3
+    res, err = call_op(bpy.ops.handshape.load_template, levels=1)
+    assert res == {'FINISHED'}, err
+    sub = [m for m in _hand().modifiers if m.type == 'SUBSURF'][0]
+    assert sub.levels == 1 and sub.render_levels == 2
+    res, err = call_op(bpy.ops.handshape.load_template, subdivision=False)
+    assert res == {'FINISHED'}, err
+    assert not [m for m in _hand().modifiers if m.type == 'SUBSURF']
+    props.subdivision_levels = 4  # no preview modifier: nothing to update, no error
