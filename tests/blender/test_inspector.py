@@ -1,6 +1,7 @@
 """The shape-mode inspector (handshape.build_inspector): the mean hand at
 -3/0/+3 sigma per mode (rows: modes, columns: -3 sigma, mean, +3 sigma), timed
-with the model load (target <= 1 s), rendered to samples/inspector.png."""
+with the model load (target <= 1 s), rendered to a PNG that is checked (and
+written to samples/inspector.png with HS_UPDATE_SAMPLES=1)."""
 
 import os
 import time
@@ -77,7 +78,10 @@ def test_render_inspector(clean_scene, tmp_path):
     assert len([o for o in coll.objects if o.type == 'MESH']) == 9
     assert len([o for o in coll.objects if o.type == 'CAMERA']) == 1
 
-    out = os.path.join(REPO, "samples", "inspector.png")
+    # the shipped picture is refreshed on request (HS_UPDATE_SAMPLES=1), so the
+    # test command leaves the source tree as it found it
+    out = (os.path.join(REPO, "samples", "inspector.png") if os.environ.get("HS_UPDATE_SAMPLES")
+           else str(tmp_path / "inspector.png"))
     t1 = time.perf_counter()
     render(out)
     t_render = time.perf_counter() - t1
