@@ -22,8 +22,12 @@
 #include <thread>
 #include <vector>
 
+/* CG steps per LM iteration of iterative Schur (learning): the implicit Schur
+ * products are half of the joint stage's time; 20 learns the standard problem
+ * in 263 s instead of 311 s (30) with models as good on held-out subjects
+ * (docs/learning.md). */
 #ifndef HS__CG_ITERATIONS
-#define HS__CG_ITERATIONS 30
+#define HS__CG_ITERATIONS 20
 #endif
 
 namespace {
