@@ -327,3 +327,30 @@ void hs__lp_data_residual(const hs__lp *lp, size_t n, const double *ab, const in
                 for (int s = 0; s < HS_MAX_INFLUENCES; s++) J_W[q][rr * 4 + s] = -pw * w[q] * Sq[3 * s + rr];
         }
 }
+
+void hs__lp_pose_residuals(const hs__lp *lp, const double *th, double *r, double *J) {
+    const int nd = lp->ndof;
+    const int learned = lp->pose_prior_n == nd - 6 && lp->pose_prior_n > 0;
+    if (J) memset(J, 0, sizeof(double) * 2 * (size_t)nd * (size_t)nd);
+    for (int d = 0; d < nd; d++) {
+        r[2 * d] = r[2 * d + 1] = 0;
+        if (d < 6) continue; /* the global DOFs are free */
+        const hs__dof *q = &lp->model->dofs[d];
+        const double v = th[d], viol = v > q->upper ? v - q->upper : (v < q->lower ? v - q->lower : 0.0);
+        r[2 * d] = lp->w_limit * viol;
+        if (J) J[(size_t)(2 * d) * nd + d] = viol != 0.0 ? lp->w_limit : 0.0;
+        if (learned) { /* row d - 6 of the whitened residual (lower triangular) */
+            const int n = lp->pose_prior_n, i = d - 6;
+            const double *W = lp->pose_prior_whiten, *mu = lp->pose_prior_mean, wl = lp->w_pose_learned;
+            double acc = 0;
+            for (int j = 0; j <= i; j++) {
+                acc += W[i * n + j] * (th[6 + j] - mu[j]);
+                if (J) J[(size_t)(2 * d + 1) * nd + 6 + j] = wl * W[i * n + j];
+            }
+            r[2 * d + 1] = wl * acc;
+        } else {
+            r[2 * d + 1] = lp->w_pose * (v - lp->pose_mu[d]) / lp->pose_sigma[d];
+            if (J) J[(size_t)(2 * d + 1) * nd + d] = lp->w_pose / lp->pose_sigma[d];
+        }
+    }
+}

@@ -143,6 +143,13 @@ void hs__lp_prepare_frames(hs__lp *lp, int f0, int f1, bool jacobians);
 void hs__lp_data_residual(const hs__lp *lp, size_t n, const double *ab, const int32_t *map, int count,
                           const int32_t *idx, int nj, const int32_t *joints, double *r, double *J_ab,
                           double *J_theta, double *J_beta, double **J_V, double **J_L, double **J_W);
+/* The pose terms of one frame at theta (ndof values): residuals 2d (the
+ * soft joint limit of DOF d) and 2d + 1 (its pose prior: the learned one's
+ * row d - 6 when lp has one, else the generic per-DOF prior), 0 for the 6
+ * global DOFs; J (2 ndof x ndof, row-major, may be NULL) their Jacobian.
+ * One definition for both solvers. */
+void hs__lp_pose_residuals(const hs__lp *lp, const double *theta, double *r, double *J);
+
 /* Unique vertices of a raw stencil (raw entries sidx): fills map (raw) and
  * idx, returns the unique count. */
 int hs__lp_unique_stencil(int raw, const int32_t *sidx, int32_t *map, int32_t *idx);

@@ -248,40 +248,17 @@ class PoseCost : public ceres::CostFunction {
     }
     bool Evaluate(double const *const *params, double *r, double **J) const override {
         const int nd = lp_->ndof;
-        const bool learned = lp_->pose_prior_n == nd - 6 && lp_->pose_prior_n > 0;
         double th[HS__MAX_DOFS];
         for (int g = 0; g < tl_.ng; g++) std::memcpy(th + tl_.start[g], params[g], sizeof(double) * (size_t)tl_.size[g]);
-        /* full 2nd x nd Jacobian, split into the blocks at the end */
-        double Jf[2 * HS__MAX_DOFS * HS__MAX_DOFS];
-        const bool want = J != nullptr;
-        if (want) std::memset(Jf, 0, sizeof(double) * 2 * (size_t)nd * (size_t)nd);
-        for (int d = 0; d < nd; d++) {
-            r[2 * d] = r[2 * d + 1] = 0;
-            if (d < 6) continue; /* the global DOFs are free */
-            const hs__dof &q = lp_->model->dofs[d];
-            double v = th[d], viol = v > q.upper ? v - q.upper : (v < q.lower ? v - q.lower : 0.0);
-            r[2 * d] = lp_->w_limit * viol;
-            if (want) Jf[(size_t)(2 * d) * nd + d] = viol != 0.0 ? lp_->w_limit : 0.0;
-            if (learned) { /* row d - 6 of the whitened residual (lower triangular) */
-                const int n = lp_->pose_prior_n, i = d - 6;
-                const double *W = lp_->pose_prior_whiten, *mu = lp_->pose_prior_mean, wl = lp_->w_pose_learned;
-                double acc = 0;
-                for (int j = 0; j <= i; j++) {
-                    acc += W[i * n + j] * (th[6 + j] - mu[j]);
-                    if (want) Jf[(size_t)(2 * d + 1) * nd + 6 + j] = wl * W[i * n + j];
-                }
-                r[2 * d + 1] = wl * acc;
-            } else {
-                r[2 * d + 1] = lp_->w_pose * (v - lp_->pose_mu[d]) / lp_->pose_sigma[d];
-                if (want) Jf[(size_t)(2 * d + 1) * nd + d] = lp_->w_pose / lp_->pose_sigma[d];
-            }
-        }
-        if (want)
+        /* the full 2nd x nd Jacobian (learn_energy.c), split into the blocks */
+        std::vector<double> Jf(J ? 2 * (size_t)nd * (size_t)nd : 0);
+        hs__lp_pose_residuals(lp_, th, r, J ? Jf.data() : nullptr);
+        if (J)
             for (int g = 0; g < tl_.ng; g++) {
                 if (!J[g]) continue;
                 const int g0 = tl_.start[g], gs = tl_.size[g];
                 for (int row = 0; row < 2 * nd; row++)
-                    std::memcpy(J[g] + (size_t)row * gs, Jf + (size_t)row * nd + g0, sizeof(double) * (size_t)gs);
+                    std::memcpy(J[g] + (size_t)row * gs, Jf.data() + (size_t)row * nd + g0, sizeof(double) * (size_t)gs);
             }
         return true;
     }

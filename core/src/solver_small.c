@@ -66,6 +66,7 @@ typedef struct {
     double *Df;      /* nf: diag(J^T J) of the f unknowns */
     double *df;      /* nf: the step */
     double *x0;      /* nf + 2N: saved unknowns for a rejected step */
+    double *Jpose;   /* 2 ndof x ndof: one frame's pose-term Jacobian */
 } small_ws;
 
 static int theta_col(const small_ws *w, int f, int d) { return f * w->lp->ndof + d; }
@@ -84,7 +85,7 @@ int hs__solve_small_applies(const hs__lp *lp, unsigned free) {
 static void ws_free(small_ws *w) {
     free(w->pt); free(w->pool); free(w->Je); free(w->Jf); free(w->gi); free(w->m); free(w->r);
     free(w->Ai); free(w->B); free(w->ge); free(w->de); free(w->H); free(w->g); free(w->gfull);
-    free(w->Df); free(w->df); free(w->x0);
+    free(w->Df); free(w->df); free(w->x0); free(w->Jpose);
 }
 
 static hs_status ws_alloc(small_ws *w, hs__lp *lp, unsigned free) {
@@ -121,8 +122,9 @@ static hs_status ws_alloc(small_ws *w, hs__lp *lp, unsigned free) {
     w->Df = hs__alloc(nf, sizeof(double), "fit solver");
     w->df = hs__alloc(nf, sizeof(double), "fit solver");
     w->x0 = hs__alloc(nf + 2 * N, sizeof(double), "fit solver");
+    w->Jpose = hs__alloc(2 * (size_t)nd * nd, sizeof(double), "fit solver");
     if (!w->pt || !w->pool || !w->Je || !w->Jf || !w->gi || !w->m || !w->r || !w->Ai || !w->B || !w->ge || !w->de ||
-        !w->H || !w->g || !w->gfull || !w->Df || !w->df || !w->x0) {
+        !w->H || !w->g || !w->gfull || !w->Df || !w->df || !w->x0 || !w->Jpose) {
         ws_free(w);
         return HS_ERR_NO_MEMORY;
     }
@@ -165,8 +167,8 @@ static double robust(const hs__lp *lp, double s, double *sqrt_rho1) {
 }
 
 /* The priors are rows r = sum_c val_c x_c + const over a few unknowns:
- * joint limits (per joint DOF), the pose prior (the learned one: dense
- * lower-triangular rows per frame; else per DOF), the beta prior and the
+ * the pose terms (hs__lp_pose_residuals, shared with the Ceres adapter: joint
+ * limits, the learned or generic pose prior), the beta prior and the
  * subjects' centring. One enumeration serves the cost, the normal equations
  * and the model decrease, so they cannot disagree. Columns ascend in a row. */
 typedef struct {
@@ -180,34 +182,20 @@ typedef void (*row_fn)(small_ws *w, double r, const prior_row *row, void *ctx);
 static void for_each_prior_row(small_ws *w, row_fn fn, void *ctx) {
     hs__lp *lp = w->lp;
     const int nd = lp->ndof, K = lp->K;
-    const int learned = lp->pose_prior_n == nd - 6 && lp->pose_prior_n > 0;
     prior_row row;
     if (w->free & HS__FREE_THETA)
         for (int f = 0; f < lp->F; f++) {
-            const double *th = lp->theta + (size_t)f * nd;
-            for (int d = 6; d < nd; d++) {
-                const hs__dof *q = &lp->model->dofs[d];
-                const double v = th[d];
-                const double viol = v > q->upper ? v - q->upper : (v < q->lower ? v - q->lower : 0.0);
-                row.n = 1;
-                row.col[0] = theta_col(w, f, d);
-                row.val[0] = viol != 0.0 ? lp->w_limit : 0.0;
-                fn(w, lp->w_limit * viol, &row, ctx);
-                if (learned) {
-                    const int n = lp->pose_prior_n, i = d - 6;
-                    const double *W = lp->pose_prior_whiten, *mu = lp->pose_prior_mean, wl = lp->w_pose_learned;
-                    double r = 0;
-                    row.n = i + 1;
-                    for (int j = 0; j <= i; j++) {
-                        r += W[i * n + j] * (th[6 + j] - mu[j]);
-                        row.col[j] = theta_col(w, f, 6 + j);
-                        row.val[j] = wl * W[i * n + j];
+            double r[2 * HS__MAX_DOFS];
+            hs__lp_pose_residuals(lp, lp->theta + (size_t)f * nd, r, w->Jpose);
+            for (int q = 0; q < 2 * nd; q++) { /* the row's non-zero columns, ascending */
+                const double *Jq = w->Jpose + (size_t)q * nd;
+                row.n = 0;
+                for (int d = 0; d < nd; d++)
+                    if (Jq[d] != 0.0) {
+                        row.col[row.n] = theta_col(w, f, d);
+                        row.val[row.n++] = Jq[d];
                     }
-                    fn(w, wl * r, &row, ctx);
-                } else {
-                    row.val[0] = lp->w_pose / lp->pose_sigma[d];
-                    fn(w, lp->w_pose * (v - lp->pose_mu[d]) / lp->pose_sigma[d], &row, ctx);
-                }
+                if (row.n) fn(w, r[q], &row, ctx); /* a row without columns has r = 0 */
             }
         }
     if (w->nf > lp->F * nd) {
