@@ -172,7 +172,14 @@ def load_model_into_scene(context, path, subdivision=True, levels=None):
     return obj, rig, model
 
 
-class HANDSHAPE_OT_load_model(_LibraryOperator, bpy.types.Operator, ImportHelper):
+class _PreviewOptions:
+    """The preview options of the operators that build a model hand."""
+    subdivision: BoolProperty(name="Subdivision preview", default=True)
+    levels: IntProperty(name="Levels", default=0, min=0, max=4,
+                        description="Preview subdivision levels (0: the panel's setting)")
+
+
+class HANDSHAPE_OT_load_model(_PreviewOptions, _LibraryOperator, bpy.types.Operator, ImportHelper):
     """Load a handshape model (.hsm): mean hand, shape keys per mode, armature"""
     bl_idname = "handshape.load_model"
     bl_label = "Load Model (.hsm)"
@@ -180,9 +187,6 @@ class HANDSHAPE_OT_load_model(_LibraryOperator, bpy.types.Operator, ImportHelper
 
     filename_ext = ".hsm"
     filter_glob: StringProperty(default="*.hsm", options={'HIDDEN'})
-    subdivision: BoolProperty(name="Subdivision preview", default=True)
-    levels: IntProperty(name="Levels", default=0, min=0, max=4,
-                        description="Preview subdivision levels (0: the panel's setting)")
 
     def execute(self, context):
         path = bpy.path.abspath(self.filepath)
@@ -196,15 +200,12 @@ class HANDSHAPE_OT_load_model(_LibraryOperator, bpy.types.Operator, ImportHelper
         return {'FINISHED'}
 
 
-class HANDSHAPE_OT_load_template(_LibraryOperator, bpy.types.Operator):
+class HANDSHAPE_OT_load_template(_PreviewOptions, _LibraryOperator, bpy.types.Operator):
     """Build the built-in template hand (K = 1: no shape modes)"""
     bl_idname = "handshape.load_template"
     bl_label = "Load Template"
     bl_options = {'REGISTER', 'UNDO'}
 
-    subdivision: BoolProperty(name="Subdivision preview", default=True)
-    levels: IntProperty(name="Levels", default=0, min=0, max=4,
-                        description="Preview subdivision levels (0: the panel's setting)")
 
     def execute(self, context):
         try:
