@@ -210,12 +210,13 @@ hs_status hs_fit_true_surface_error(const hs_fit *f, const hs_model *model, int 
         return hs__error(HS_ERR_INVALID_ARGUMENT, "%s: the model is not the one fitted", fn);
     hs__cloud gt;
     HS_TRY(hs__true_surface_points(f->paths[frame], &gt));
-    hs_surface *surf = NULL;
     double *d = hs__alloc(gt.n ? gt.n : 1, sizeof(double), "distances");
-    hs_status st = d ? hs_surface_create(model, &surf) : HS_ERR_NO_MEMORY;
-    /* the ground truth is mirrored like the scan, so it meets the fit in the model's frame */
+    hs_status st = d ? HS_OK : HS_ERR_NO_MEMORY;
+    /* the ground truth is mirrored like the scan, so it meets the fit in the
+     * model's frame; the fit's own limit surface measures it */
     if (st == HS_OK)
-        st = hs__surface_distances(surf, f->res.P + (size_t)frame * 3 * f->nv, 3 * (size_t)f->nv, gt.xyz, gt.n, d);
+        st = hs__surface_distances(f->res.surf, f->res.P + (size_t)frame * 3 * f->nv, 3 * (size_t)f->nv, gt.xyz,
+                                   gt.n, d);
     if (st == HS_OK) {
         double a, b, c;
         hs__stats(d, gt.n, &a, &b, &c);
@@ -225,7 +226,6 @@ hs_status hs_fit_true_surface_error(const hs_fit *f, const hs_model *model, int 
         hs__clear_error();
     }
     free(d);
-    hs_surface_destroy(surf);
     hs__cloud_free(&gt);
     return st;
 }

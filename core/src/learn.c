@@ -405,13 +405,15 @@ hs_status hs__fit_frames(const hs_model *model, const hs__frames *d, hs__run *ru
         }
     }
     hs__lp_free_state(&lp);
-    hs_surface_destroy(surf);
+    if (st == HS_OK && res) res->surf = surf; /* kept: evaluating the fit needs the same surface */
+    else hs_surface_destroy(surf);
     hs__tables_free(&t);
     free(beta0);
     return st;
 }
 
 void hs__fit_result_free(hs__fit_result *r) {
+    hs_surface_destroy(r->surf);
     free(r->beta); free(r->theta); free(r->P); free(r->frame_stats); free(r->frame_points);
     memset(r, 0, sizeof *r);
 }

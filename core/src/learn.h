@@ -26,6 +26,7 @@ typedef struct hs__fit_result {
     double *P;                /* F*3nv: each frame's posed control mesh */
     double *frame_stats;      /* F*3: mean, median, 95th percentile per frame, metres */
     size_t *frame_points;     /* F: points per frame */
+    hs_surface *surf;         /* the fitted model's limit surface (for distances to the fit) */
 } hs__fit_result;
 
 /* Fit a model (bases fixed) to frames: beta per subject, theta per frame.
