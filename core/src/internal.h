@@ -15,6 +15,7 @@
 #include <stdbool.h>
 #include <stddef.h>
 #include <stdint.h>
+#include <stdio.h>
 
 #ifdef __cplusplus
 extern "C" {
@@ -53,6 +54,13 @@ hs_status hs__check_finite(const double *v, size_t n, const char *fn, const char
  * folder, fsync, rename); HS_ERR_IO names fn, the path and the system's
  * reason. An existing file at path is replaced whole or left untouched. */
 hs_status hs__write_file_atomic(const char *fn, const char *path, const void *data, size_t size);
+/* The same for a file written as a stream: hs__atomic_open creates the
+ * unique temporary file (af->fp to write to); hs__atomic_commit (always call
+ * it once after a successful open) flushes, syncs and renames it over path,
+ * or, if `failed` or a write failed, removes it and reports HS_ERR_IO. */
+typedef struct hs__atomic_file { FILE *fp; char *tmp; } hs__atomic_file;
+hs_status hs__atomic_open(const char *fn, const char *path, hs__atomic_file *af);
+hs_status hs__atomic_commit(const char *fn, const char *path, hs__atomic_file *af, int failed);
 /* Temporary names PATH.tmp-PID-N tried, N < HS__ATOMIC_ATTEMPTS. */
 #define HS__ATOMIC_ATTEMPTS 100
 

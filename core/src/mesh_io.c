@@ -20,56 +20,16 @@ static hs_status check_mesh(const char *fn, const char *path, int nv, const doub
     return HS_OK;
 }
 
-/* Opens "<path>.tmp" for writing; *tmp receives the allocated name. */
-static FILE *open_tmp(const char *fn, const char *path, char **tmp, hs_status *st) {
-    size_t n = strlen(path);
-    *tmp = hs__alloc(n + 5, 1, "mesh writer temp name");
-    if (!*tmp) { *st = HS_ERR_NO_MEMORY; return NULL; }
-    memcpy(*tmp, path, n);
-    memcpy(*tmp + n, ".tmp", 5);
-    FILE *fp = fopen(*tmp, "wb");
-    if (!fp) {
-        *st = hs__error(HS_ERR_IO, "%s: cannot write '%s' (temporary '%s'): %s", fn, path, *tmp,
-                        strerror(errno));
-        free(*tmp);
-        *tmp = NULL;
-        return NULL;
-    }
-    *st = HS_OK;
-    return fp;
-}
-
-static hs_status finish(const char *fn, const char *path, char *tmp, FILE *fp) {
-    int bad = ferror(fp);
-    int err = errno;
-    if (fclose(fp) != 0 && !bad) { bad = 1; err = errno; }
-    if (bad) {
-        remove(tmp);
-        free(tmp);
-        return hs__error(HS_ERR_IO, "%s: writing '%s' failed: %s", fn, path, strerror(err));
-    }
-    if (rename(tmp, path) != 0) {
-        err = errno;
-        remove(tmp);
-        free(tmp);
-        return hs__error(HS_ERR_IO, "%s: cannot move the temporary file over '%s': %s", fn, path,
-                         strerror(err));
-    }
-    free(tmp);
-    return HS_OK;
-}
-
 hs_status hs__write_obj(const char *path, int nv, const double *v, int nf, const int32_t *faces) {
     HS_TRY(check_mesh("hs__write_obj", path, nv, v, nf, faces));
-    char *tmp;
-    hs_status st;
-    FILE *fp = open_tmp("hs__write_obj", path, &tmp, &st);
-    if (!fp) return st;
+    hs__atomic_file af;
+    HS_TRY(hs__atomic_open("hs__write_obj", path, &af));
+    FILE *fp = af.fp;
     fprintf(fp, "# handshape mesh: %d vertices, %d triangles\n", nv, nf);
     for (int i = 0; i < nv; i++) fprintf(fp, "v %.9g %.9g %.9g\n", v[3 * i], v[3 * i + 1], v[3 * i + 2]);
     for (int f = 0; f < nf; f++)
         fprintf(fp, "f %d %d %d\n", (int)faces[3 * f] + 1, (int)faces[3 * f + 1] + 1, (int)faces[3 * f + 2] + 1);
-    return finish("hs__write_obj", path, tmp, fp);
+    return hs__atomic_commit("hs__write_obj", path, &af, 0);
 }
 
 static int to_byte(double c) {
@@ -81,10 +41,9 @@ static int to_byte(double c) {
 hs_status hs__write_ply(const char *path, int nv, const double *v, const double *colors_or_null,
                         int nf, const int32_t *faces) {
     HS_TRY(check_mesh("hs__write_ply", path, nv, v, nf, faces));
-    char *tmp;
-    hs_status st;
-    FILE *fp = open_tmp("hs__write_ply", path, &tmp, &st);
-    if (!fp) return st;
+    hs__atomic_file af;
+    HS_TRY(hs__atomic_open("hs__write_ply", path, &af));
+    FILE *fp = af.fp;
     fprintf(fp, "ply\nformat ascii 1.0\ncomment handshape mesh\nelement vertex %d\n"
                 "property double x\nproperty double y\nproperty double z\n", nv);
     if (colors_or_null) fprintf(fp, "property uchar red\nproperty uchar green\nproperty uchar blue\n");
@@ -98,5 +57,5 @@ hs_status hs__write_ply(const char *path, int nv, const double *v, const double 
     }
     for (int f = 0; f < nf; f++)
         fprintf(fp, "3 %d %d %d\n", (int)faces[3 * f], (int)faces[3 * f + 1], (int)faces[3 * f + 2]);
-    return finish("hs__write_ply", path, tmp, fp);
+    return hs__atomic_commit("hs__write_ply", path, &af, 0);
 }

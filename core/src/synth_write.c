@@ -16,42 +16,6 @@
 #include <stdlib.h>
 #include <string.h>
 
-static FILE *open_tmp(const char *path, char **tmp, hs_status *st) {
-    size_t n = strlen(path);
-    *tmp = hs__alloc(n + 5, 1, "temporary file name");
-    if (!*tmp) { *st = HS_ERR_NO_MEMORY; return NULL; }
-    memcpy(*tmp, path, n);
-    memcpy(*tmp + n, ".tmp", 5);
-    FILE *fp = fopen(*tmp, "wb");
-    if (!fp) {
-        *st = hs__error(HS_ERR_IO, "synth: cannot write '%s': %s", path, strerror(errno));
-        free(*tmp);
-        *tmp = NULL;
-        return NULL;
-    }
-    *st = HS_OK;
-    return fp;
-}
-
-static hs_status finish(const char *path, char *tmp, FILE *fp, int failed) {
-    int bad = failed || ferror(fp);
-    int err = errno;
-    if (fclose(fp) != 0 && !bad) { bad = 1; err = errno; }
-    if (bad) {
-        remove(tmp);
-        free(tmp);
-        return hs__error(HS_ERR_IO, "synth: writing '%s' failed: %s", path, err ? strerror(err) : "error");
-    }
-    if (rename(tmp, path) != 0) {
-        err = errno;
-        remove(tmp);
-        free(tmp);
-        return hs__error(HS_ERR_IO, "synth: cannot rename the temporary file to '%s': %s", path, strerror(err));
-    }
-    free(tmp);
-    return HS_OK;
-}
-
 /* ---- PNG ---------------------------------------------------------------------- */
 
 static void png_err(png_structp png, png_const_charp msg) {
@@ -84,13 +48,13 @@ static int png_encode(FILE *fp, int w, int h, const uint16_t *px, unsigned char 
 hs_status hs__synth_write_png16(const char *path, int w, int h, const uint16_t *px) {
     unsigned char *row = hs__alloc((size_t)w, 2, "png row");
     if (!row) return HS_ERR_NO_MEMORY;
-    hs_status st;
-    char *tmp;
-    FILE *fp = open_tmp(path, &tmp, &st);
-    if (!fp) { free(row); return st; }
+    hs__atomic_file af;
+    hs_status st = hs__atomic_open("synth", path, &af);
+    if (st != HS_OK) { free(row); return st; }
+    FILE *fp = af.fp;
     int ok = png_encode(fp, w, h, px, row);
     free(row);
-    return finish(path, tmp, fp, !ok);
+    return hs__atomic_commit("synth", path, &af, !ok);
 }
 
 /* ---- PLY ----------------------------------------------------------------------- */
@@ -107,10 +71,9 @@ static void put_i32(unsigned char *b, int32_t v) {
 }
 
 hs_status hs__synth_write_ply_mesh(const char *path, int nv, const double *v, int nf, const int32_t *f) {
-    hs_status st;
-    char *tmp;
-    FILE *fp = open_tmp(path, &tmp, &st);
-    if (!fp) return st;
+    hs__atomic_file af;
+    HS_TRY(hs__atomic_open("synth", path, &af));
+    FILE *fp = af.fp;
     fprintf(fp,
             "ply\nformat binary_little_endian 1.0\ncomment handshape synth: true surface, metres\n"
             "element vertex %d\nproperty float x\nproperty float y\nproperty float z\n"
@@ -126,14 +89,13 @@ hs_status hs__synth_write_ply_mesh(const char *path, int nv, const double *v, in
         for (int c = 0; c < 3; c++) put_i32(b + 1 + 4 * c, f[3 * i + c]);
         fwrite(b, 1, 13, fp);
     }
-    return finish(path, tmp, fp, 0);
+    return hs__atomic_commit("synth", path, &af, 0);
 }
 
 hs_status hs__synth_write_ply_points(const char *path, size_t n, const double *p, const double *nrm) {
-    hs_status st;
-    char *tmp;
-    FILE *fp = open_tmp(path, &tmp, &st);
-    if (!fp) return st;
+    hs__atomic_file af;
+    HS_TRY(hs__atomic_open("synth", path, &af));
+    FILE *fp = af.fp;
     fprintf(fp,
             "ply\nformat binary_little_endian 1.0\ncomment handshape synth: complete-visibility points, metres\n"
             "element vertex %zu\nproperty float x\nproperty float y\nproperty float z\n"
@@ -144,7 +106,7 @@ hs_status hs__synth_write_ply_points(const char *path, size_t n, const double *p
         for (int c = 0; c < 3; c++) { put_f32(b + 4 * c, p[3 * i + c]); put_f32(b + 12 + 4 * c, nrm[3 * i + c]); }
         fwrite(b, 1, 24, fp);
     }
-    return finish(path, tmp, fp, 0);
+    return hs__atomic_commit("synth", path, &af, 0);
 }
 
 /* ---- JSON ---------------------------------------------------------------------- */
@@ -154,12 +116,11 @@ static int dump_cb(const char *buf, size_t size, void *data) {
 }
 
 hs_status hs__synth_write_json(const char *path, const void *json) {
-    hs_status st;
-    char *tmp;
-    FILE *fp = open_tmp(path, &tmp, &st);
-    if (!fp) return st;
+    hs__atomic_file af;
+    HS_TRY(hs__atomic_open("synth", path, &af));
+    FILE *fp = af.fp;
     int rc = json_dump_callback((const json_t *)json, dump_cb, fp,
                                 JSON_INDENT(1) | JSON_PRESERVE_ORDER | JSON_REAL_PRECISION(10));
     if (rc == 0) fputc('\n', fp);
-    return finish(path, tmp, fp, rc != 0);
+    return hs__atomic_commit("synth", path, &af, rc != 0);
 }
