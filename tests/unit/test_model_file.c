@@ -667,6 +667,18 @@ static void test_api_arguments(void) {
     double s[3];
     CHECK_ERR(hs_model_get_beta_sigma(g_k3, s, 2), HS_ERR_BUFFER_TOO_SMALL);
     CHECK_ERR(hs_model_get_beta_sigma(g_k3, NULL, 3), HS_ERR_INVALID_ARGUMENT);
+    /* the pose prior's accessors */
+    const int pn = hs_model_pose_prior_dofs(g_k3);
+    CHECK(pn == g_k3->ndof - 6 && hs_model_pose_prior_dofs(g_template) == 0 && hs_model_pose_prior_dofs(NULL) == 0);
+    double pm[HS__MAX_DOFS], pc[HS__MAX_DOFS * HS__MAX_DOFS];
+    CHECK_OK(hs_model_get_pose_prior(g_k3, pm, (size_t)pn, pc, (size_t)pn * pn));
+    CHECK(bits_equal(pm, g_k3->pose_mean, (size_t)pn) && bits_equal(pc, g_k3->pose_cov, (size_t)pn * pn));
+    CHECK_OK(hs_model_get_pose_prior(g_k3, NULL, 0, pc, (size_t)pn * pn));
+    CHECK_ERR(hs_model_get_pose_prior(g_k3, pm, (size_t)pn - 1, NULL, 0), HS_ERR_BUFFER_TOO_SMALL);
+    CHECK_ERR(hs_model_get_pose_prior(g_k3, NULL, 0, pc, (size_t)pn * pn - 1), HS_ERR_BUFFER_TOO_SMALL);
+    CHECK_ERR(hs_model_get_pose_prior(g_template, pm, (size_t)pn, NULL, 0), HS_ERR_OUT_OF_RANGE);
+    CHECK(strstr(hs_last_error(), "no pose prior") != NULL);
+    CHECK_ERR(hs_model_get_pose_prior(NULL, pm, (size_t)pn, NULL, 0), HS_ERR_INVALID_ARGUMENT);
     CHECK_ERR(hs_model_get_beta_sigma(NULL, s, 3), HS_ERR_INVALID_ARGUMENT);
     CHECK(!strcmp(hs_model_metadata(NULL), "") && !strcmp(hs_model_metadata(g_template), ""));
     /* a model whose metadata is not JSON cannot be saved (it could not be loaded) */
