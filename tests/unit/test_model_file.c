@@ -467,6 +467,12 @@ static void test_pose_prior_section(void) {
     reseal(b, sz);
     CHECK_ERR(hs_model_load_memory(b, sz, &l), HS_ERR_FORMAT);
     CHECK(strstr(hs_last_error(), "section POSE") != NULL);
+    /* an absurd count, refused before any size is computed from it */
+    memcpy(b, orig, sz);
+    hs__put_le32(b + off, 0xfffffff0u);
+    reseal(b, sz);
+    CHECK_ERR(hs_model_load_memory(b, sz, &l), HS_ERR_OUT_OF_RANGE);
+    CHECK(strstr(hs_last_error(), "section POSE: count 4294967280 is more than 64") != NULL);
     /* a negative variance: not positive definite */
     memcpy(b, orig, sz);
     double neg = -1e-3;
