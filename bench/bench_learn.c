@@ -18,7 +18,7 @@
 
 static double g_shape_prior = 1.0; /* --shape-prior: weight multiplier of the beta prior in fitting */
 static double g_fit_tol = 0;       /* --fit-tolerance: function tolerance of the fits (0: default) */
-static int g_fit_iters = 5;        /* --fit-iterations (hs_fit_frames's default) */
+static int g_fit_iters = HS__FIT_ITERATIONS; /* --fit-iterations (hs_fit_frames's default) */
 
 static long peak_rss_mb(void) {
     struct rusage ru;

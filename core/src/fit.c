@@ -60,7 +60,7 @@ hs_status hs_fit_frames(const hs_model *model, const char *const *frames, size_t
         memcpy(&o, opt, opt->size < sizeof o ? opt->size : sizeof o);
     }
     if (o.max_points == 0) o.max_points = 1000;
-    if (o.iterations == 0) o.iterations = 5; /* more rounds of fewer iterations generalize better (docs/learning.md) */
+    if (o.iterations == 0) o.iterations = HS__FIT_ITERATIONS;
     if (o.threads == 0) o.threads = 1;
     if (o.max_points < 10 || o.max_points > 100000)
         return hs__error(HS_ERR_OUT_OF_RANGE, "%s: max_points = %d is outside [10, 100000]", fn, o.max_points);

@@ -344,11 +344,18 @@ done:
 #ifndef HS__W_POSE_LEARNED
 #define HS__W_POSE_LEARNED 6.0
 #endif
+/* Weight of the sidecar's rough keypoints in fits, per metre: residual
+ * w_kp (g_j - k_j) next to data residuals in mm, i.e. keypoints with an
+ * error of ~1000 / w_kp mm at the data term's scale. Chosen on the
+ * validation subjects (docs/learning.md). */
+#ifndef HS__W_KEYPOINTS
+#define HS__W_KEYPOINTS 300.0
+#endif
 #ifndef HS__FIT_POSE_ROUNDS
 #define HS__FIT_POSE_ROUNDS 2
 #endif
 #ifndef HS__FIT_SHAPE_ROUNDS
-#define HS__FIT_SHAPE_ROUNDS 3
+#define HS__FIT_SHAPE_ROUNDS 8
 #endif
 
 hs_status hs__fit_frames(const hs_model *model, const hs__frames *d, hs__run *run, int iterations,
@@ -376,6 +383,7 @@ hs_status hs__fit_frames(const hs_model *model, const hs__frames *d, hs__run *ru
             lp.pose_prior_whiten = model->pose_whiten;
             lp.w_pose_learned = HS__W_POSE_LEARNED;
         }
+        lp.w_kp = HS__W_KEYPOINTS;
         run->num_stages = 2;
         run->stage_index = 0;
         lp.init_density = 1;

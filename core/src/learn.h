@@ -35,6 +35,12 @@ hs_status hs__fit_frames(const hs_model *model, const hs__frames *d, hs__run *ru
                          double shape_prior, hs__fit_result *res);
 void hs__fit_result_free(hs__fit_result *r);
 
+/* Levenberg-Marquardt iterations per round of a fit (hs_fit_options'
+ * default): with the trust region carried from round to round, one step
+ * per correspondence update converges furthest in a given time (validation
+ * subjects, docs/learning.md). */
+#define HS__FIT_ITERATIONS 1
+
 #ifdef __cplusplus
 }
 #endif

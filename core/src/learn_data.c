@@ -13,6 +13,7 @@
 
 void hs__frames_free(hs__frames *d) {
     free(d->frame_subject); free(d->x); free(d->frame); free(d->theta0); free(d->frame_first); free(d->mirrored);
+    free(d->kp); free(d->kp_present);
     memset(d, 0, sizeof *d);
 }
 
@@ -36,18 +37,24 @@ static hs_status add_scan(hs__frames *d, const hs_model *tmpl, const hs_scan *sc
     d->frame_first[f] = d->N;
     d->N += n;
     d->frame_subject[f] = subject;
-    /* the rough initialization: the sidecar's pose if it gives one, else IK
-     * from its keypoints on the template skeleton */
     hs_scan_info info;
     HS_TRY(hs_scan_get_info(scan, &info));
     d->mirrored[f] = (int8_t)(info.is_left != 0);
+    /* the keypoints are kept: a fit also weighs them (weakly) against the
+     * surface, which is all that places a finger neither view sees */
+    double kp[3 * HS_NUM_JOINTS];
+    int32_t present[HS_NUM_JOINTS];
+    if (info.has_keypoints) {
+        HS_TRY(hs_scan_get_keypoints(scan, kp, 3 * HS_NUM_JOINTS, present, HS_NUM_JOINTS));
+        memcpy(d->kp + (size_t)f * 3 * HS_NUM_JOINTS, kp, sizeof kp);
+        for (int j = 0; j < HS_NUM_JOINTS; j++) d->kp_present[(size_t)f * HS_NUM_JOINTS + j] = present[j] != 0;
+    }
+    /* the rough initialization: the sidecar's pose if it gives one, else IK
+     * from its keypoints on the given skeleton */
     double *th = d->theta0 + (size_t)f * nd;
     if (info.has_pose && info.num_pose_values == (size_t)nd) {
         HS_TRY(hs_scan_get_init_pose(scan, th, (size_t)nd));
     } else if (info.has_keypoints) {
-        double kp[3 * HS_NUM_JOINTS];
-        int32_t present[HS_NUM_JOINTS];
-        HS_TRY(hs_scan_get_keypoints(scan, kp, 3 * HS_NUM_JOINTS, present, HS_NUM_JOINTS));
         hs__ik_result r;
         HS_TRY(hs__ik_solve(tmpl, tmpl->basis_l, kp, present, HS__IK_DEFAULT_SIGMA, th, &r));
     } else {
@@ -63,8 +70,10 @@ hs_status hs__frames_alloc(hs__frames *d, int max_frames, int ndof) {
     d->theta0 = hs__calloc((size_t)max_frames * ndof, sizeof(double), "initial poses");
     d->frame_first = hs__calloc((size_t)max_frames + 1, sizeof(size_t), "frame offsets");
     d->mirrored = hs__calloc((size_t)max_frames, 1, "frame sides");
+    d->kp = hs__calloc((size_t)max_frames * 3 * HS_NUM_JOINTS, sizeof(double), "frame keypoints");
+    d->kp_present = hs__calloc((size_t)max_frames * HS_NUM_JOINTS, 1, "frame keypoints");
     d->capacity = max_frames;
-    if (!d->frame_subject || !d->theta0 || !d->frame_first || !d->mirrored) {
+    if (!d->frame_subject || !d->theta0 || !d->frame_first || !d->mirrored || !d->kp || !d->kp_present) {
         hs__frames_free(d);
         return HS_ERR_NO_MEMORY;
     }

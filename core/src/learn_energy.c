@@ -354,3 +354,39 @@ void hs__lp_pose_residuals(const hs__lp *lp, const double *th, double *r, double
         }
     }
 }
+
+int hs__lp_keypoint_residuals(const hs__lp *lp, int f, const double *th, double *r, double *J_theta,
+                              double *J_beta) {
+    const int nd = lp->ndof, K = lp->K, nc = 3 * HS_NUM_JOINTS;
+    memset(r, 0, sizeof(double) * nc);
+    if (J_theta) memset(J_theta, 0, sizeof(double) * (size_t)nc * nd);
+    if (J_beta && K > 1) memset(J_beta, 0, sizeof(double) * (size_t)nc * (K - 1));
+    if (!lp->kp || !lp->kp_present || !(lp->w_kp > 0)) return 0;
+    const int8_t *present = lp->kp_present + (size_t)f * HS_NUM_JOINTS;
+    const double *k = lp->kp + (size_t)f * nc, *L = lp->cache[f].L, w = lp->w_kp;
+    hs__fk fk;
+    hs__fk_compute(lp->model, L, th, &fk);
+    int used = 0;
+    double Jt[3 * HS__MAX_DOFS], JL[3 * 3 * HS_NUM_JOINTS];
+    for (int j = 0; j < HS_NUM_JOINTS; j++) {
+        if (!present[j]) continue;
+        used++;
+        for (int c = 0; c < 3; c++) r[3 * j + c] = w * (fk.g[3 * j + c] - k[3 * j + c]);
+        if (!J_theta && !J_beta) continue;
+        hs__fk_joint_jacobians(lp->model, &fk, th, j, Jt, J_beta && K > 1 ? JL : NULL);
+        if (J_theta)
+            for (int c = 0; c < 3; c++)
+                for (int d = 0; d < nd; d++) J_theta[(size_t)(3 * j + c) * nd + d] = w * Jt[c * nd + d];
+        if (J_beta && K > 1) /* dg/dbeta_k = dg/dL . L_k (the lp's layout: joint q's block L_1..L_K) */
+            for (int c = 0; c < 3; c++)
+                for (int kk = 1; kk < K; kk++) {
+                    double acc = 0;
+                    for (int q = 0; q < HS_NUM_JOINTS; q++) {
+                        const double *Lq = lp->L + (size_t)q * 3 * K + 3 * kk, *row = JL + c * nc + 3 * q;
+                        acc += row[0] * Lq[0] + row[1] * Lq[1] + row[2] * Lq[2];
+                    }
+                    J_beta[(size_t)(3 * j + c) * (K - 1) + (kk - 1)] = w * acc;
+                }
+    }
+    return used;
+}

@@ -88,6 +88,12 @@ typedef struct hs__lp {
     int pose_prior_n;
     const double *pose_prior_mean, *pose_prior_whiten;
     double w_pose_learned;
+    /* the frames' rough keypoints (F * 75, F * 25 flags; NULL: none) and
+     * their weight: residuals w_kp (g_j(theta_f, L(beta_s)) - k_fj) for each
+     * given joint j; 0 turns the term off (learning) */
+    const double *kp;
+    const int8_t *kp_present;
+    double w_kp;
     const int32_t *edges; size_t n_edges; /* unique mesh edges (2 per edge), for weight smoothness */
 
     /* vertex joint lists: the joints a vertex's posed position depends on */
@@ -149,6 +155,14 @@ void hs__lp_data_residual(const hs__lp *lp, size_t n, const double *ab, const in
  * global DOFs; J (2 ndof x ndof, row-major, may be NULL) their Jacobian.
  * One definition for both solvers. */
 void hs__lp_pose_residuals(const hs__lp *lp, const double *theta, double *r, double *J);
+/* The keypoint terms of frame f at theta (ndof values) and the frame's
+ * cached L(beta_s): 75 residuals, 3 per joint (0 for a joint the sidecar
+ * does not give, or when lp->w_kp is 0); J_theta (75 x ndof) and J_beta
+ * (75 x (K - 1), the free components) their Jacobians, each may be NULL.
+ * Returns the number of joints with residuals. One definition for both
+ * solvers. */
+int hs__lp_keypoint_residuals(const hs__lp *lp, int f, const double *theta, double *r, double *J_theta,
+                              double *J_beta);
 
 /* Unique vertices of a raw stencil (raw entries sidx): fills map (raw) and
  * idx, returns the unique count. */

@@ -17,6 +17,11 @@ typedef struct hs__solve_config {
     int max_iterations;
     int threads;
     double function_tolerance; /* 0: 1e-7 */
+    /* Levenberg-Marquardt's starting trust-region radius (0: 1e4, Ceres'
+     * default); a stage's rounds pass each other the radius they ended
+     * with, so a round does not spend its first iterations on rejected
+     * steps to find the damping the last round had already found */
+    double initial_radius;
     /* called after each iteration; non-zero cancels (HS_ERR_CANCELLED) */
     int (*progress)(void *user, int iteration, double cost, double elapsed);
     void *user;
@@ -24,6 +29,7 @@ typedef struct hs__solve_config {
 
 typedef struct hs__solve_report {
     double initial_cost, final_cost, seconds;
+    double final_radius; /* the trust-region radius at the end */
     int iterations;
     char message[256];
 } hs__solve_report;

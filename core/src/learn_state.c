@@ -56,6 +56,7 @@ hs_status hs__lp_setup(hs__lp *lp, const hs_model *tmpl, const hs_surface *surf,
     lp->T = t->T; lp->lapT = t->lapT; lp->nbr_off = t->nbr_off; lp->nbr = t->nbr;
     lp->jr_off = t->jr_off; lp->jr_idx = t->jr_idx; lp->jr_w = t->jr_w; lp->jr_o = t->jr_o;
     lp->W_tmpl = tmpl->skin_w; lp->pose_mu = t->pose_mu; lp->pose_sigma = t->pose_sigma;
+    lp->kp = d->kp; lp->kp_present = d->kp_present; /* weighed only where w_kp > 0 (fits) */
     lp->edges = t->edges; lp->n_edges = t->n_edges;
     hs__lp_default_weights(lp);
     lp->face = hs__calloc(d->N, sizeof(int32_t), "correspondence faces");
@@ -195,12 +196,13 @@ static int on_iteration(void *user, int iteration, double cost, double elapsed) 
 hs_status hs__lp_stage(hs__lp *lp, unsigned free, int rounds, int iters, const char *name, hs__run *run) {
     stage_ctx ctx = {run, name, 0, rounds, iters};
     hs__solve_config cfg = {free, iters, run->threads, run->function_tolerance > 0 ? run->function_tolerance : 1e-6,
-                            on_iteration, &ctx};
+                            0, on_iteration, &ctx};
     for (int r = 0; r < rounds; r++) {
         ctx.round = r;
         if (free & HS__FREE_CORR) hs__lp_reanchor(lp, run->threads);
         hs__solve_report rep;
         HS_TRY(hs__lp_solve(lp, &cfg, &rep));
+        cfg.initial_radius = rep.final_radius < 1e4 ? rep.final_radius : 1e4; /* the next round starts where this one ended */
     }
     if (free & HS__FREE_CORR) hs__lp_reanchor(lp, run->threads);
     run->stage_index++;

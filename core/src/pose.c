@@ -210,6 +210,43 @@ void hs__lbs_jac_theta(const hs_model *m, const hs__fk *fk, const double *L, con
     }
 }
 
+void hs__fk_joint_jacobians(const hs_model *m, const hs__fk *fk, const double *theta, int j, double *J_theta,
+                            double *J_L) {
+    const int nd = m->ndof;
+    memset(J_theta, 0, sizeof(double) * 3 * (size_t)nd);
+    const double *g = &fk->g[3 * j];
+    double r[3];
+    hs__v3_sub(g, theta, r);
+    double K[9] = {0, r[2], -r[1], -r[2], 0, r[0], r[1], -r[0], 0}, KJ[9]; /* -[r]x */
+    hs__m3_mul(K, fk->Jl, KJ);
+    for (int d = 0; d < nd; d++) {
+        const hs__dof *q = &m->dofs[d];
+        if (q->kind == HS__DOF_TRANSLATION) {
+            J_theta[q->axis * nd + d] = 1.0;
+        } else if (q->kind == HS__DOF_ROTATION) {
+            for (int c = 0; c < 3; c++) J_theta[c * nd + d] = KJ[3 * c + q->axis];
+        } else if (q->joint != j && in_subtree(j, q->joint)) { /* a joint's own DOFs do not move it */
+            double rel[3], t[3];
+            hs__v3_sub(g, &fk->g[3 * q->joint], rel);
+            hs__v3_cross(&fk->axis[3 * d], rel, t);
+            for (int c = 0; c < 3; c++) J_theta[c * nd + d] = t[c];
+        }
+    }
+    if (!J_L) return;
+    const int nc = 3 * HS_NUM_JOINTS;
+    memset(J_L, 0, sizeof(double) * 3 * (size_t)nc);
+    for (int q = j; q >= 0; q = hs__joint_parent[q]) {
+        const int p = hs__joint_parent[q];
+        for (int a = 0; a < 3; a++)
+            for (int b = 0; b < 3; b++) {
+                double v = 0;
+                if (p >= 0) v += fk->B[9 * p + 3 * a + b];
+                if (q != j) v -= fk->B[9 * q + 3 * a + b];
+                J_L[a * nc + 3 * q + b] = v;
+            }
+    }
+}
+
 void hs__lbs_jac_vertex(const hs_model *m, const hs__fk *fk, int v, double *J) {
     const int32_t *ji = &m->skin_j[HS_MAX_INFLUENCES * v];
     const double *wi = &m->skin_w[HS_MAX_INFLUENCES * v];

@@ -56,6 +56,12 @@ void hs__lbs_jac_weights(const hs_model *m, const hs__fk *fk, const double *L, i
                          const double *x, double *J);
 void hs__lbs_jac_beta(const hs_model *m, const hs__fk *fk, int v, double *J);
 
+/* Jacobians of the posed position g_j of joint j (3 rows, row-major):
+ * theta: 3 x ndof; the rest joint locations L: 3 x 75 (NULL to skip):
+ * dg_j/dL_q = [q != wrist] B_parent(q) - [q != j] B_q for q on the path
+ * wrist..j, 0 elsewhere. */
+void hs__fk_joint_jacobians(const hs_model *m, const hs__fk *fk, const double *theta, int j, double *J_theta,
+                            double *J_L);
 /* Rotation matrix of a rotation vector, and the left Jacobian of SO(3). */
 void hs__rotvec_to_matrix(const double *w, double *R);
 void hs__rotvec_left_jacobian(const double *w, double *J);

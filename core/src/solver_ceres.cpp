@@ -268,6 +268,40 @@ class PoseCost : public ceres::CostFunction {
     const ThetaLayout &tl_;
 };
 
+/* The sidecar's rough keypoints of one frame (learn_energy.c): 75
+ * residuals over the frame's theta blocks and, for K > 1, its subject's
+ * beta; L(beta) comes from the frame cache (the evaluation callback's). */
+class KeypointCost : public ceres::CostFunction {
+  public:
+    KeypointCost(const hs__lp *lp, const ThetaLayout &tl, int f) : lp_(lp), tl_(tl), f_(f) {
+        set_num_residuals(3 * HS_NUM_JOINTS);
+        for (int g = 0; g < tl.ng; g++) mutable_parameter_block_sizes()->push_back(tl.size[g]);
+        if (lp->K > 1) mutable_parameter_block_sizes()->push_back(lp->K - 1);
+    }
+    bool Evaluate(double const *const *params, double *r, double **J) const override {
+        const int nd = lp_->ndof, K = lp_->K, nr = 3 * HS_NUM_JOINTS;
+        double th[HS__MAX_DOFS];
+        for (int g = 0; g < tl_.ng; g++) std::memcpy(th + tl_.start[g], params[g], sizeof(double) * (size_t)tl_.size[g]);
+        const bool want_beta = J && K > 1 && J[tl_.ng];
+        std::vector<double> Jt(J ? (size_t)nr * nd : 0), Jb(want_beta ? (size_t)nr * (K - 1) : 0);
+        hs__lp_keypoint_residuals(lp_, f_, th, r, J ? Jt.data() : nullptr, want_beta ? Jb.data() : nullptr);
+        if (!J) return true;
+        for (int g = 0; g < tl_.ng; g++) {
+            if (!J[g]) continue;
+            const int g0 = tl_.start[g], gs = tl_.size[g];
+            for (int row = 0; row < nr; row++)
+                std::memcpy(J[g] + (size_t)row * gs, Jt.data() + (size_t)row * nd + g0, sizeof(double) * (size_t)gs);
+        }
+        if (want_beta) std::memcpy(J[tl_.ng], Jb.data(), sizeof(double) * Jb.size());
+        return true;
+    }
+
+  private:
+    const hs__lp *lp_;
+    const ThetaLayout &tl_;
+    int f_;
+};
+
 class Callback : public ceres::EvaluationCallback {
   public:
     Callback(hs__lp *lp, int threads) : lp_(lp), threads_(threads) {}
@@ -450,6 +484,20 @@ hs_status solve(hs__lp *lp, const hs__solve_config *cfg, hs__solve_report *rep) 
             for (int g = 0; g < tl.ng; g++) bl.push_back(Tblk(f, g));
             problem.AddResidualBlock(new PoseCost(lp, tl), nullptr, bl);
         }
+    if ((fr & HS__FREE_THETA) && lp->w_kp > 0 && lp->kp) {
+        /* keypoints weigh in only where the model is fixed (fits): with
+         * free joint bases their residuals would depend on L_k too */
+        if (!model_fixed) return hs__error(HS_ERR_INTERNAL, "hs__solve: keypoint terms need a fixed model");
+        for (int f = 0; f < lp->F; f++) {
+            bool any = false;
+            for (int j = 0; j < HS_NUM_JOINTS; j++) any = any || lp->kp_present[(size_t)f * HS_NUM_JOINTS + j];
+            if (!any) continue;
+            std::vector<double *> bl;
+            for (int g = 0; g < tl.ng; g++) bl.push_back(Tblk(f, g));
+            if (K > 1) bl.push_back(Bblk(lp->frame_subject[f]));
+            problem.AddResidualBlock(new KeypointCost(lp, tl, f), nullptr, bl);
+        }
+    }
     if (fr & HS__FREE_WEIGHTS) {
         for (int i = 0; i < nv; i++) {
             std::vector<std::vector<double>> A(1, std::vector<double>(20, 0.0));
@@ -541,6 +589,7 @@ hs_status solve(hs__lp *lp, const hs__solve_config *cfg, hs__solve_report *rep) 
     } else {
         so.linear_solver_type = big ? ceres::SPARSE_NORMAL_CHOLESKY : ceres::DENSE_QR;
     }
+    so.initial_trust_region_radius = cfg->initial_radius > 0 ? cfg->initial_radius : 1e4;
     Progress prog(cfg);
     so.callbacks.push_back(&prog);
     so.update_state_every_iteration = false;
@@ -552,6 +601,8 @@ hs_status solve(hs__lp *lp, const hs__solve_config *cfg, hs__solve_report *rep) 
         rep->initial_cost = sum.initial_cost;
         rep->final_cost = sum.final_cost;
         rep->iterations = (int)sum.iterations.size();
+        rep->final_radius = sum.iterations.empty() ? so.initial_trust_region_radius
+                                                   : sum.iterations.back().trust_region_radius;
         rep->seconds = sum.total_time_in_seconds;
         std::snprintf(rep->message, sizeof rep->message, "%s", sum.message.c_str());
     }

@@ -67,6 +67,7 @@ typedef struct {
     double *df;      /* nf: the step */
     double *x0;      /* nf + 2N: saved unknowns for a rejected step */
     double *Jpose;   /* 2 ndof x ndof: one frame's pose-term Jacobian */
+    double *Jkt, *Jkb; /* 75 x ndof, 75 x (K - 1): one frame's keypoint-term Jacobians */
 } small_ws;
 
 static int theta_col(const small_ws *w, int f, int d) { return f * w->lp->ndof + d; }
@@ -85,7 +86,7 @@ int hs__solve_small_applies(const hs__lp *lp, unsigned free) {
 static void ws_free(small_ws *w) {
     free(w->pt); free(w->pool); free(w->Je); free(w->Jf); free(w->gi); free(w->m); free(w->r);
     free(w->Ai); free(w->B); free(w->ge); free(w->de); free(w->H); free(w->g); free(w->gfull);
-    free(w->Df); free(w->df); free(w->x0); free(w->Jpose);
+    free(w->Df); free(w->df); free(w->x0); free(w->Jpose); free(w->Jkt); free(w->Jkb);
 }
 
 static hs_status ws_alloc(small_ws *w, hs__lp *lp, unsigned free) {
@@ -123,8 +124,10 @@ static hs_status ws_alloc(small_ws *w, hs__lp *lp, unsigned free) {
     w->df = hs__alloc(nf, sizeof(double), "fit solver");
     w->x0 = hs__alloc(nf + 2 * N, sizeof(double), "fit solver");
     w->Jpose = hs__alloc(2 * (size_t)nd * nd, sizeof(double), "fit solver");
+    w->Jkt = hs__alloc(3 * HS_NUM_JOINTS * (size_t)nd, sizeof(double), "fit solver");
+    w->Jkb = hs__alloc(3 * HS_NUM_JOINTS * (size_t)(K > 1 ? K - 1 : 1), sizeof(double), "fit solver");
     if (!w->pt || !w->pool || !w->Je || !w->Jf || !w->gi || !w->m || !w->r || !w->Ai || !w->B || !w->ge || !w->de ||
-        !w->H || !w->g || !w->gfull || !w->Df || !w->df || !w->x0 || !w->Jpose) {
+        !w->H || !w->g || !w->gfull || !w->Df || !w->df || !w->x0 || !w->Jpose || !w->Jkt || !w->Jkb) {
         ws_free(w);
         return HS_ERR_NO_MEMORY;
     }
@@ -166,15 +169,18 @@ static double robust(const hs__lp *lp, double s, double *sqrt_rho1) {
     return a2 * log(t);
 }
 
-/* The priors are rows r = sum_c val_c x_c + const over a few unknowns:
- * the pose terms (hs__lp_pose_residuals, shared with the Ceres adapter: joint
- * limits, the learned or generic pose prior), the beta prior and the
- * subjects' centring. One enumeration serves the cost, the normal equations
+/* The priors are rows r(x) over a few unknowns, linearized at the current
+ * point (columns and values of the row's gradient): the pose terms
+ * (hs__lp_pose_residuals, shared with the Ceres adapter: joint limits, the
+ * learned or generic pose prior), the keypoint terms
+ * (hs__lp_keypoint_residuals, likewise), the beta prior and the subjects'
+ * centring. One enumeration serves the cost, the normal equations
  * and the model decrease, so they cannot disagree. Columns ascend in a row. */
+#define ROW_CAP (HS__MAX_DOFS + HS__MAX_COMPONENTS) /* a keypoint row: a frame's pose and its subject's beta */
 typedef struct {
     int n;
-    int32_t col[HS__MAX_DOFS > 64 ? HS__MAX_DOFS : 64];
-    double val[HS__MAX_DOFS > 64 ? HS__MAX_DOFS : 64];
+    int32_t col[ROW_CAP];
+    double val[ROW_CAP];
 } prior_row;
 
 typedef void (*row_fn)(small_ws *w, double r, const prior_row *row, void *ctx);
@@ -198,7 +204,31 @@ static void for_each_prior_row(small_ws *w, row_fn fn, void *ctx) {
                 if (row.n) fn(w, r[q], &row, ctx); /* a row without columns has r = 0 */
             }
         }
-    if (w->nf > lp->F * nd) {
+    const int beta_free = w->nf > lp->F * nd;
+    if ((w->free & HS__FREE_THETA) && lp->w_kp > 0 && lp->kp)
+        for (int f = 0; f < lp->F; f++) {
+            double r[3 * HS_NUM_JOINTS];
+            if (!hs__lp_keypoint_residuals(lp, f, lp->theta + (size_t)f * nd, r, w->Jkt, beta_free ? w->Jkb : NULL))
+                continue;
+            const int s = lp->frame_subject[f];
+            for (int q = 0; q < 3 * HS_NUM_JOINTS; q++) {
+                const double *Jq = w->Jkt + (size_t)q * nd;
+                row.n = 0;
+                for (int d = 0; d < nd; d++)
+                    if (Jq[d] != 0.0) {
+                        row.col[row.n] = theta_col(w, f, d);
+                        row.val[row.n++] = Jq[d];
+                    }
+                for (int k = 1; beta_free && k < K; k++) { /* beta columns come after every theta column */
+                    const double v = w->Jkb[(size_t)q * (K - 1) + (k - 1)];
+                    if (v == 0.0) continue;
+                    row.col[row.n] = beta_col(w, s, k);
+                    row.val[row.n++] = v;
+                }
+                if (row.n) fn(w, r[q], &row, ctx);
+            }
+        }
+    if (beta_free) {
         for (int s = 0; s < lp->S; s++)
             for (int k = 1; k < K; k++) {
                 row.n = 1;
@@ -397,7 +427,7 @@ hs_status hs__solve_small(hs__lp *lp, const hs__solve_config *cfg, hs__solve_rep
         return HS_ERR_NO_MEMORY;
     }
     const double tol = cfg->function_tolerance > 0 ? cfg->function_tolerance : 1e-7;
-    double radius = 1e4, decrease_factor = 2;
+    double radius = cfg->initial_radius > 0 ? cfg->initial_radius : 1e4, decrease_factor = 2;
     double cost = evaluate(&w, 1);
     const double initial = cost;
     int it = 0, cancelled = 0;
@@ -470,6 +500,7 @@ hs_status hs__solve_small(hs__lp *lp, const hs__solve_config *cfg, hs__solve_rep
     if (rep) {
         rep->initial_cost = initial;
         rep->final_cost = cost;
+        rep->final_radius = radius;
         rep->iterations = it + 1; /* like Ceres: iteration 0 is the start */
         rep->seconds = hs__now() - t0;
         snprintf(rep->message, sizeof rep->message, "small LM: %d iterations", it);

@@ -147,9 +147,9 @@ static hs_model *three_mode_model(void) {
     return m;
 }
 
-/* Both solvers from one starting point (poses alone, then poses + beta):
- * the same initial cost (the same energy) and the same final cost (the
- * same step rule) to 0.1 %. */
+/* Both solvers from one starting point (poses alone, then poses + beta;
+ * without and with the keypoint term): the same initial cost (the same
+ * energy) and the same final cost (the same step rule) to 0.1 %. */
 static void test_small_solver_matches_ceres(void) {
     hs_model *m = three_mode_model();
     if (!m) return;
@@ -179,12 +179,39 @@ static void test_small_solver_matches_ceres(void) {
     double *th0 = malloc(sizeof(double) * nth), *ab0 = malloc(sizeof(double) * 2 * N), b0[3];
     int32_t *face0 = malloc(sizeof(int32_t) * N);
     unsigned frees[2] = {HS__FREE_THETA | HS__FREE_CORR, HS__FREE_THETA | HS__FREE_BETA | HS__FREE_CORR};
-    for (int c = 0; c < 2; c++) {
+    CHECK(d.kp_present[0] && d.kp_present[HS_NUM_JOINTS]); /* the frames' keypoints were kept */
+    { /* the keypoint term's Jacobians against central differences (theta of frame 1, beta) */
+        lp.w_kp = 300;
+        const int nd = lp.ndof, nr = 3 * HS_NUM_JOINTS;
+        double r0[75], rp[75], rm[75], Jt[75 * HS__MAX_DOFS], Jb[75 * 2], worst = 0;
+        double *th = lp.theta + nd;
+        hs__lp_prepare_frames(&lp, 0, lp.F, false);
+        CHECK(hs__lp_keypoint_residuals(&lp, 1, th, r0, Jt, Jb) > 5);
+        for (int c = 0; c < nd + 2; c++) {
+            double *q = c < nd ? &th[c] : &lp.beta[1 + (c - nd)], old = *q, h = 1e-6;
+            *q = old + h; hs__lp_prepare_frames(&lp, 0, lp.F, false); hs__lp_keypoint_residuals(&lp, 1, th, rp, NULL, NULL);
+            *q = old - h; hs__lp_prepare_frames(&lp, 0, lp.F, false); hs__lp_keypoint_residuals(&lp, 1, th, rm, NULL, NULL);
+            *q = old;
+            for (int i = 0; i < nr; i++) {
+                const double fd = (rp[i] - rm[i]) / (2 * h), an = c < nd ? Jt[i * nd + c] : Jb[i * 2 + (c - nd)];
+                worst = fmax(worst, fabs(fd - an) / fmax(fabs(an), 1.0));
+            }
+        }
+        double jb = 0;
+        for (int i = 0; i < nr * 2; i++) jb = fmax(jb, fabs(Jb[i]));
+        CHECK(jb > 1e-3); /* the modes move the joints: the beta columns are tested, not zero */
+        hs__lp_prepare_frames(&lp, 0, lp.F, false);
+        fprintf(stderr, "  keypoint term: worst Jacobian error %.3g (theta and beta)\n", worst);
+        CHECKF(worst < 1e-5, "keypoint Jacobian error %.3g", worst);
+    }
+    for (int c4 = 0; c4 < 4; c4++) {
+        const int c = c4 % 2;
+        lp.w_kp = c4 < 2 ? 0.0 : 300.0;
         memcpy(th0, lp.theta, sizeof(double) * nth);
         memcpy(ab0, lp.ab, sizeof(double) * 2 * N);
         memcpy(face0, lp.face, sizeof(int32_t) * N);
         memcpy(b0, lp.beta, sizeof b0);
-        hs__solve_config cfg = {frees[c], 8, 1, 1e-9, NULL, NULL};
+        hs__solve_config cfg = {frees[c], 8, 1, 1e-9, 0, NULL, NULL};
         CHECK(hs__solve_small_applies(&lp, cfg.free));
         hs__solve_report rc, rs;
         CHECK_OK(hs__solve(&lp, &cfg, &rc));
@@ -193,8 +220,8 @@ static void test_small_solver_matches_ceres(void) {
         memcpy(lp.face, face0, sizeof(int32_t) * N);
         memcpy(lp.beta, b0, sizeof b0);
         CHECK_OK(hs__solve_small(&lp, &cfg, &rs));
-        fprintf(stderr, "  %s: cost %.6g -> Ceres %.6g, small solver %.6g\n", c ? "poses + beta" : "poses",
-                rc.initial_cost, rc.final_cost, rs.final_cost);
+        fprintf(stderr, "  %s%s: cost %.6g -> Ceres %.6g, small solver %.6g\n", c ? "poses + beta" : "poses",
+                lp.w_kp > 0 ? " + keypoints" : "", rc.initial_cost, rc.final_cost, rs.final_cost);
         CHECKF(fabs(rs.initial_cost - rc.initial_cost) <= 1e-9 * rc.initial_cost, "initial costs %.12g vs %.12g",
                rs.initial_cost, rc.initial_cost);
         CHECK(rc.final_cost < (c ? 0.99 : 0.9) * rc.initial_cost); /* the second stage starts near the optimum */
@@ -202,6 +229,12 @@ static void test_small_solver_matches_ceres(void) {
                rs.final_cost, rc.final_cost);
         if (c == 1) CHECK(lp.beta[0] == 1.0 && (lp.beta[1] != 0 || lp.beta[2] != 0));
         hs__lp_reanchor(&lp, 1);
+        if (c4 == 1) { /* back to the start for the runs with keypoints */
+            memcpy(lp.theta, d.theta0, sizeof(double) * nth);
+            memcpy(lp.beta, beta0, sizeof beta0);
+            hs__lp_prepare_frames(&lp, 0, lp.F, false);
+            hs__lp_reanchor(&lp, 1);
+        }
     }
     free(th0); free(ab0); free(face0);
     hs__lp_free_state(&lp);

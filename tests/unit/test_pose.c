@@ -121,6 +121,55 @@ static void test_jacobian_vertex_joints_weights(void) {
     hs_model_destroy(m);
 }
 
+/* The posed joint positions g_j (the keypoint term's) against FD in theta
+ * and in the rest joint locations L, for every joint. */
+static void joint_pos(case_t *c, int j, double *g) {
+    hs__fk fk;
+    hs__fk_compute(c->m, c->L, c->theta, &fk);
+    memcpy(g, &fk.g[3 * j], sizeof(double) * 3);
+}
+static void fd_joint(case_t *c, int j, double *param, double *out) {
+    double old = *param, pp[3], pm[3];
+    *param = old + H; joint_pos(c, j, pp);
+    *param = old - H; joint_pos(c, j, pm);
+    *param = old;
+    for (int r = 0; r < 3; r++) out[r] = (pp[r] - pm[r]) / (2 * H);
+}
+
+static void test_jacobian_joint_positions(void) {
+    hs_model *m = NULL;
+    CHECK_OK(tm_make_synthetic(3, 13, &m));
+    tu_rng rng = {7};
+    double worst_t = 0, worst_l = 0;
+    int moved_by_own_dof = 0;
+    for (int trial = 0; trial < 40; trial++) {
+        case_t c;
+        setup(&c, m, &rng, 0);
+        hs__fk fk;
+        hs__fk_compute(m, c.L, c.theta, &fk);
+        for (int j = 0; j < HS_NUM_JOINTS; j++) {
+            double Jt[3 * HS__MAX_DOFS], JL[3 * 75], n[3];
+            hs__fk_joint_jacobians(m, &fk, c.theta, j, Jt, JL);
+            for (int d = 0; d < m->ndof; d++) {
+                fd_joint(&c, j, &c.theta[d], n);
+                const double e = col_err(Jt, n, m->ndof, d);
+                worst_t = fmax(worst_t, e);
+                CHECKF(e <= TOL, "trial %d joint %d dof %d (%s): rel err %.3g", trial, j, d, m->dofs[d].name, e);
+                if (m->dofs[d].joint == j && fabs(n[0]) + fabs(n[1]) + fabs(n[2]) > 1e-9) moved_by_own_dof++;
+            }
+            for (int i = 0; i < 75; i++) {
+                fd_joint(&c, j, &c.L[i], n);
+                const double e = col_err(JL, n, 75, i);
+                worst_l = fmax(worst_l, e);
+                CHECKF(e <= TOL, "trial %d joint %d d/dL[%d]: rel err %.3g", trial, j, i, e);
+            }
+        }
+    }
+    CHECK(moved_by_own_dof == 0); /* a joint's own rotation does not move it */
+    fprintf(stderr, "  joint positions: theta %.3g  L %.3g (worst relative errors)\n", worst_t, worst_l);
+    hs_model_destroy(m);
+}
+
 static void test_jacobian_beta(void) {
     const int K = 5;
     hs_model *m = NULL;
@@ -254,6 +303,7 @@ static void test_pose_arguments(void) {
 int main(void) {
     RUN(test_jacobian_theta);
     RUN(test_jacobian_vertex_joints_weights);
+    RUN(test_jacobian_joint_positions);
     RUN(test_jacobian_beta);
     RUN(test_lbs_consistency);
     RUN(test_finger_isolation);
