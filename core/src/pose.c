@@ -5,6 +5,7 @@
 #include "pose.h"
 
 #include "skeleton.h"
+#include "template_shape.h"
 
 #include <string.h>
 
@@ -82,11 +83,23 @@ void hs__rotvec_left_jacobian(const double *w, double *J) {
 }
 
 void hs__fk_compute(const hs_model *m, const double *L, const double *theta, hs__fk *fk) {
+    hs__fk_compute_skeleton(m->dofs, m->ndof, m->frames, L, theta, fk);
+}
+
+void hs__template_skeleton(double *L, double *frames) {
+    hs__hand_shape s;
+    hs__hand_shape_init(&s);
+    for (int i = 0; i < 3 * HS_NUM_JOINTS; i++) L[i] = s.joints[i] * 1e-3;
+    hs__compute_rest_frames(L, frames);
+}
+
+void hs__fk_compute_skeleton(const hs__dof *dofs, int ndof, const double *frames, const double *L,
+                             const double *theta, hs__fk *fk) {
     hs__rotvec_to_matrix(theta + 3, fk->B);
     hs__rotvec_left_jacobian(theta + 3, fk->Jl);
     fk->g[0] = theta[0]; fk->g[1] = theta[1]; fk->g[2] = theta[2];
     int d = 0; /* DOFs of one joint are contiguous and joints come in tree order */
-    while (d < m->ndof && m->dofs[d].kind != HS__DOF_JOINT) d++;
+    while (d < ndof && dofs[d].kind != HS__DOF_JOINT) d++;
     for (int j = 1; j < HS_NUM_JOINTS; j++) {
         int p = hs__joint_parent[j];
         const double *Bp = &fk->B[9 * p];
@@ -96,9 +109,9 @@ void hs__fk_compute(const hs_model *m, const double *L, const double *theta, hs_
         hs__v3_add(&fk->g[3 * j], &fk->g[3 * p], &fk->g[3 * j]);
         double M[9], T[9], Rd[9];
         memcpy(M, Bp, sizeof M);
-        const double *F = &m->frames[9 * j];
-        while (d < m->ndof && m->dofs[d].joint == j) {
-            const hs__dof *q = &m->dofs[d];
+        const double *F = &frames[9 * j];
+        while (d < ndof && dofs[d].joint == j) {
+            const hs__dof *q = &dofs[d];
             double a[3] = {q->sign * F[q->axis], q->sign * F[3 + q->axis], q->sign * F[6 + q->axis]};
             double *u = &fk->axis[3 * d];
             hs__m3_mul_v(M, a, u);

@@ -6,11 +6,14 @@
 #define _POSIX_C_SOURCE 200809L
 #include "scan.h"
 
+#include "pose.h"
 #include "preprocess.h"
 #include "scratch.h"
+#include "skeleton.h"
 
 #include <dirent.h>
 #include <errno.h>
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -95,6 +98,26 @@ static void mirror(double *v, size_t n) {
     for (size_t i = 0; i < n; i++) v[3 * i] = -v[3 * i];
 }
 
+/* A frame that gives only an init pose (no keypoints, no mask): the joints
+ * of the template skeleton in that pose stand in for keypoints where
+ * preprocessing segments the hand (depth band, region, wrist cut), so the
+ * hand is found as with keypoints instead of keeping the whole depth range
+ * (the wall behind it). The pose is in the right-hand model frame, the
+ * segmentation in the camera's: a left hand's joints are mirrored back.
+ * Returns 0 if the pose is not a template pose (its length differs). */
+static int keypoints_from_pose(const hs__scan_meta *meta, double *kp, int32_t *present) {
+    if (!meta->has_pose || meta->pose_count != (size_t)hs__dof_table_size()) return 0;
+    double L[3 * HS_NUM_JOINTS], frames[9 * HS_NUM_JOINTS];
+    hs__template_skeleton(L, frames);
+    hs__fk fk;
+    hs__fk_compute_skeleton(hs__dof_table_get(), hs__dof_table_size(), frames, L, meta->pose, &fk);
+    for (int i = 0; i < 3 * HS_NUM_JOINTS; i++) if (!isfinite(fk.g[i])) return 0;
+    memcpy(kp, fk.g, sizeof(double) * 3 * HS_NUM_JOINTS);
+    if (meta->is_left) mirror(kp, HS_NUM_JOINTS);
+    for (int j = 0; j < HS_NUM_JOINTS; j++) present[j] = 1;
+    return 1;
+}
+
 hs_status hs__scan_build(hs__scan_meta *meta, const char *name, const void *depth_png,
                          size_t depth_size, const char *depth_name, const void *mask_png,
                          size_t mask_size, const char *mask_name, const void *ply, size_t ply_size,
@@ -109,12 +132,19 @@ hs_status hs__scan_build(hs__scan_meta *meta, const char *name, const void *dept
     size_t num_raw = 0;
     if (st != HS_OK) goto fail;
     const double *kp = meta->has_keypoints ? meta->keypoints : NULL;
+    const int32_t *kp_present = meta->kp_present;
+    double pose_kp[3 * HS_NUM_JOINTS];
+    int32_t pose_present[HS_NUM_JOINTS];
+    if (!kp && !mask_png && keypoints_from_pose(meta, pose_kp, pose_present)) {
+        kp = pose_kp;
+        kp_present = pose_present;
+    }
 
     if (meta->points_path) {
         st = hs__scan_parse_ply_memory(ply, ply_size, ply_name, &raw);
         if (st != HS_OK) goto fail;
         num_raw = raw.n;
-        st = hs__preprocess_cloud(&raw, kp, meta->kp_present, &pp, ply_name, &pts);
+        st = hs__preprocess_cloud(&raw, kp, kp_present, &pp, ply_name, &pts);
         if (st != HS_OK) goto fail;
     } else {
         int w = 0, h = 0;
@@ -127,7 +157,7 @@ hs_status hs__scan_build(hs__scan_meta *meta, const char *name, const void *dept
             if (st != HS_OK) goto fail;
         }
         hs__depth_frame f = {w, h, depth, mask, meta->fx, meta->fy, meta->cx, meta->cy,
-                             meta->depth_scale, kp, meta->kp_present};
+                             meta->depth_scale, kp, kp_present};
         st = hs__preprocess_depth(&f, &pp, depth_name, &pts, &num_raw);
         if (st != HS_OK) goto fail;
     }

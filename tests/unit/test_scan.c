@@ -12,6 +12,8 @@
 #include "preprocess.h"
 #include "linalg.h"
 #include "scan.h"
+
+#include <jansson.h>
 #include "test_util.h"
 
 #include <dirent.h>
@@ -837,6 +839,64 @@ static void test_keypoint_segmentation(void) {
     CHECK(hs_scan_num_points(s) > 5000);
     hs_scan_destroy(s);
     free(P); free(img);
+}
+
+/* A frame whose only init is a pose (no keypoints, no mask) is segmented
+ * around the template skeleton in that pose, like one with keypoints: the
+ * wall behind the hand stays out. Right and left (mirrored) hands. */
+static void test_pose_only_segmentation(void) {
+    for (int left = 0; left < 2; left++) {
+        char folder[600], jp[700], out[700];
+        snprintf(folder, sizeof folder, "%s/pose_only_%d", g_dir, left);
+        hs_synth_options so;
+        memset(&so, 0, sizeof so);
+        so.size = sizeof so;
+        so.subjects = 1;
+        so.frames_per_subject = 1;
+        so.left_fraction_percent = left ? 100 : 0;
+        CHECK_OK(hs_synth_dataset(folder, &so, NULL, NULL));
+        snprintf(jp, sizeof jp, "%s/subject_000/frame_00.json", folder);
+        json_error_t err;
+        json_t *root = json_load_file(jp, 0, &err);
+        CHECK(root != NULL);
+        if (!root) return;
+        json_t *gt = json_object_get(root, "ground_truth");
+        json_t *init = json_object();
+        json_object_set(init, "pose", json_object_get(gt, "pose"));
+        double zmin = 1e9, zmax = -1e9;
+        const char *key;
+        json_t *val;
+        json_object_foreach(json_object_get(gt, "keypoints"), key, val) {
+            const double z = json_number_value(json_array_get(val, 2));
+            zmin = fmin(zmin, z);
+            zmax = fmax(zmax, z);
+        }
+        json_object_set_new(root, "init", init);
+        snprintf(out, sizeof out, "%s/subject_000/pose_only.json", folder);
+        CHECK(json_dump_file(root, out, 0) == 0);
+        json_decref(root);
+        hs_scan_options o = opts(0, 2000);
+        hs_scan *ks = NULL, *ps = NULL;
+        CHECK_OK(hs_scan_load(jp, &o, &ks));
+        CHECK_OK(hs_scan_load(out, &o, &ps));
+        if (!ks || !ps) { hs_scan_destroy(ks); hs_scan_destroy(ps); return; }
+        hs_scan_info info;
+        CHECK_OK(hs_scan_get_info(ps, &info));
+        CHECK(info.is_left == left && info.has_pose && !info.has_keypoints);
+        const size_t n = hs_scan_num_points(ps), nk = hs_scan_num_points(ks);
+        double *P = malloc(sizeof(double) * 3 * (n ? n : 1));
+        CHECK_OK(hs_scan_get_points(ps, P, 3 * n, NULL, 0));
+        size_t outside = 0;
+        for (size_t i = 0; i < n; i++)
+            if (P[3 * i + 2] < zmin - 0.05 || P[3 * i + 2] > zmax + 0.05) outside++;
+        fprintf(stderr, "  %s hand: %zu points from the pose (%zu with keypoints), %zu off the hand's depth\n",
+                left ? "left" : "right", n, nk, outside);
+        CHECKF(n > 200 && outside == 0, "%zu points, %zu outside [%.3f, %.3f] m", n, outside, zmin - 0.05, zmax + 0.05);
+        CHECKF(n * 10 >= nk * 8, "%zu points from the pose, %zu with keypoints: the hand was not found", n, nk);
+        free(P);
+        hs_scan_destroy(ks);
+        hs_scan_destroy(ps);
+    }
 }
 
 /* A step edge with mixed (flying) pixels along it: they are removed. */
@@ -1745,6 +1805,7 @@ int main(void) {
     RUN(test_mask_honoured);
     RUN(test_left_mirroring);
     RUN(test_keypoint_segmentation);
+    RUN(test_pose_only_segmentation);
     RUN(test_flying_pixels);
     RUN(test_normal_eigvec);
     RUN(test_subsample_count_determinism);
