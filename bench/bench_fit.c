@@ -14,6 +14,7 @@
  */
 #include "bench_util.h"
 #include "handshape.h"
+#include "ik.h"
 #include "model.h"
 #include "pose.h"
 
@@ -88,6 +89,34 @@ static int ik_pose(const hs_model *m, const char *json_path, double *theta) {
     return ok;
 }
 
+/* IK with the subject's true skeleton (ground_truth.neutral_joints): what
+ * the keypoints' noise alone costs, the mean skeleton's mismatch aside. */
+static int ik_pose_true_skeleton(const hs_model *m, const char *json_path, double *theta) {
+    json_t *root = json_load_file(json_path, 0, NULL);
+    json_t *nj = json_object_get(json_object_get(root, "ground_truth"), "neutral_joints");
+    double L[75];
+    int ok = json_is_object(nj);
+    for (int j = 0; ok && j < 25; j++) {
+        json_t *v = json_object_get(nj, hs_joint_name(j));
+        ok = json_is_array(v) && json_array_size(v) == 3;
+        for (int c = 0; ok && c < 3; c++) L[3 * j + c] = json_number_value(json_array_get(v, (size_t)c));
+    }
+    json_decref(root);
+    hs_scan *scan = NULL;
+    hs_scan_options so;
+    memset(&so, 0, sizeof so);
+    so.size = sizeof so;
+    so.max_points = 100;
+    if (!ok || hs_scan_load(json_path, &so, &scan) != HS_OK) return 0;
+    double kp[75];
+    int32_t present[25];
+    hs__ik_result r;
+    ok = hs_scan_get_keypoints(scan, kp, 75, present, 25) == HS_OK &&
+         hs__ik_solve(m, L, kp, present, 0.010, theta, &r) == HS_OK;
+    hs_scan_destroy(scan);
+    return ok;
+}
+
 /* counts solver iterations (progress calls of the fit stages) */
 static int count_iterations(void *user, const hs_progress *p) {
     if (strstr(p->stage, "fit")) ++*(int *)user;
@@ -158,8 +187,8 @@ int main(int argc, char **argv) {
                              .beta_sigma = model->beta_sigma, .frames = model->frames};
         if (hs__model_create(&p, &generic) != HS_OK) die("model copy");
     }
-    double ik_sum = 0, ikg_sum = 0, fit_sum = 0;
-    int ik_n = 0, ikg_n = 0, fit_n = 0;
+    double ik_sum = 0, ikg_sum = 0, fit_sum = 0, ikt_sum = 0;
+    int ik_n = 0, ikg_n = 0, fit_n = 0, ikt_n = 0;
     int nall = 0;
     for (int s = 0; s < subjects && s < hs_dataset_num_subjects(ds); s++) {
         const char *fr[16];
@@ -187,6 +216,7 @@ int main(int argc, char **argv) {
                     if (hs_fit_get_pose(fit, f, th, HS__MAX_DOFS) == HS_OK) angle_error(model, th, gt, &fit_sum, &fit_n);
                     if (ik_pose(model, fr[f], th)) angle_error(model, th, gt, &ik_sum, &ik_n);
                     if (ik_pose(generic, fr[f], th)) angle_error(model, th, gt, &ikg_sum, &ikg_n);
+                    if (ik_pose_true_skeleton(model, fr[f], th)) angle_error(model, th, gt, &ikt_sum, &ikt_n);
                 }
             }
             hs_fit_destroy(fit);
@@ -213,6 +243,9 @@ int main(int argc, char **argv) {
                " (%s; generic mid-range prior: %.2f deg), after the fit %.2f deg\n",
                deg * ik_sum / ik_n, hs_model_pose_prior_dofs(model) ? "the model's learned pose prior" : "no learned prior",
                deg * ikg_sum / ikg_n, deg * fit_sum / fit_n);
+    if (ikt_n)
+        printf("  IK with the subject's true skeleton instead of the model's mean (oracle): %.2f deg\n",
+               deg * ikt_sum / ikt_n);
     hs_model_destroy(generic);
     hs_dataset_destroy(ds);
     hs_model_destroy(model);

@@ -7,7 +7,13 @@
  *                     [--components 6] [--method joint|pca|template|all]
  *                     [--test-subjects 5] [--test-frames 2] [--rounds R] [--iterations I]
  *                     [--clean] [--full] [--no-forearm] [--learn-weights] [--smoothness X] [--shape-prior X]
+ *                     [--models MDIR] [--test-first 1000]
  * Data is synthesized into DIR/train_* and DIR/test_* if not there yet.
+ * --models MDIR: each learned model is saved as MDIR/<method>_k<K>.hsm, and
+ * one already there is loaded instead of learned (to evaluate fitting
+ * changes on the same models; no learning time is reported for it).
+ * --test-first: index of the first held-out subject (1000; the fits' weights
+ * were chosen on subjects from 3000, a validation set).
  */
 #include "bench_util.h"
 #include "evaluate.h"
@@ -136,8 +142,8 @@ static void evaluate(const hs_model *model, const hs_model *tmpl, const hs_datas
 }
 
 int main(int argc, char **argv) {
-    const char *data = "/tmp/hs_bench_data", *method = "all";
-    int S = 20, F = 5, N = 1000, K = 6, TS = 5, TF = 2, rounds = 0, iters = 0, clean = 0, full = 0, nofa = 0, learnw = 0;
+    const char *data = "/tmp/hs_bench_data", *method = "all", *models_dir = NULL;
+    int S = 20, F = 5, N = 1000, K = 6, TS = 5, TF = 2, TFIRST = 1000, rounds = 0, iters = 0, clean = 0, full = 0, nofa = 0, learnw = 0;
     double smooth = 0;
     for (int i = 1; i < argc; i++) {
         if (!strcmp(argv[i], "--data") && i + 1 < argc) data = argv[++i];
@@ -147,6 +153,7 @@ int main(int argc, char **argv) {
         else if (!strcmp(argv[i], "--components") && i + 1 < argc) K = atoi(argv[++i]);
         else if (!strcmp(argv[i], "--method") && i + 1 < argc) method = argv[++i];
         else if (!strcmp(argv[i], "--test-subjects") && i + 1 < argc) TS = atoi(argv[++i]);
+        else if (!strcmp(argv[i], "--test-first") && i + 1 < argc) TFIRST = atoi(argv[++i]);
         else if (!strcmp(argv[i], "--test-frames") && i + 1 < argc) TF = atoi(argv[++i]);
         else if (!strcmp(argv[i], "--rounds") && i + 1 < argc) rounds = atoi(argv[++i]);
         else if (!strcmp(argv[i], "--iterations") && i + 1 < argc) iters = atoi(argv[++i]);
@@ -160,6 +167,7 @@ int main(int argc, char **argv) {
         else if (!strcmp(argv[i], "--keypoint-noise") && i + 1 < argc) g_kp_noise = atof(argv[++i]);
         else if (!strcmp(argv[i], "--fit-iterations") && i + 1 < argc) g_fit_iters = atoi(argv[++i]);
         else if (!strcmp(argv[i], "--smoothness") && i + 1 < argc) smooth = atof(argv[++i]);
+        else if (!strcmp(argv[i], "--models") && i + 1 < argc) models_dir = argv[++i];
         else { fprintf(stderr, "unknown argument %s\n", argv[i]); return 2; }
     }
     bench_print_machine("bench_learn");
@@ -170,9 +178,12 @@ int main(int argc, char **argv) {
     if (g_noise > 0) { snprintf(part, sizeof part, "_n%g", g_noise); strcat(tag, part); }
     if (g_kp_noise != 0) { snprintf(part, sizeof part, "_kp%g", g_kp_noise); strcat(tag, part); }
     snprintf(train, sizeof train, "%s/train_s%d_f%d%s%s%s", data, S, F, clean ? "_clean" : "", full ? "_full" : "", tag);
-    snprintf(test, sizeof test, "%s/test_s%d_f%d%s%s%s", data, TS, TF, clean ? "_clean" : "", full ? "_full" : "", tag);
+    char first_tag[32] = "";
+    if (TFIRST != 1000) snprintf(first_tag, sizeof first_tag, "_from%d", TFIRST); /* e.g. a validation set */
+    snprintf(test, sizeof test, "%s/test_s%d_f%d%s%s%s%s", data, TS, TF, clean ? "_clean" : "", full ? "_full" : "", tag,
+             first_tag);
     synth(train, S, F, 0, clean, full, nofa);
-    synth(test, TS, TF, 1000, clean, full, nofa);
+    synth(test, TS, TF, TFIRST, clean, full, nofa);
     hs_dataset *dtr = NULL, *dte = NULL;
     if (hs_dataset_open(train, &dtr) != HS_OK || hs_dataset_open(test, &dte) != HS_OK) {
         fprintf(stderr, "dataset: %s\n", hs_last_error());
@@ -202,6 +213,18 @@ int main(int argc, char **argv) {
         hs__run run = {progress, NULL, bench_now(), 0, 1, 2, 0};
         hs_model *model = NULL;
         hs__learn_report rep;
+        char mpath[700] = "";
+        if (models_dir) {
+            mkdir(models_dir, 0755);
+            snprintf(mpath, sizeof mpath, "%s/%s_k%d.hsm", models_dir, methods[mth], K);
+            if (exists(mpath)) {
+                if (hs_model_load(mpath, &model) != HS_OK) { fprintf(stderr, "%s\n", hs_last_error()); return 1; }
+                printf("%s: K = %d loaded from %s (not learned here)\n", methods[mth], model->K, mpath);
+                evaluate(model, tmpl, dte, TS, TF, N, methods[mth]);
+                hs_model_destroy(model);
+                continue;
+            }
+        }
         t0 = bench_now();
         if (hs__learn_frames(tmpl, &d, &o, &run, &model, &rep) != HS_OK) {
             fprintf(stderr, "learn %s: %s\n", methods[mth], hs_last_error());
@@ -214,6 +237,7 @@ int main(int argc, char **argv) {
         if (mth == 2) printf(", training points to model: mean %.3f mm (template %.3f mm)", 1e3 * rep.train_error,
                              1e3 * rep.template_error);
         printf("\n");
+        if (mpath[0] && hs_model_save(model, mpath) != HS_OK) fprintf(stderr, "%s\n", hs_last_error());
         evaluate(model, tmpl, dte, TS, TF, N, methods[mth]);
         hs_model_destroy(model);
     }

@@ -355,7 +355,7 @@ done:
 #define HS__FIT_POSE_ROUNDS 2
 #endif
 #ifndef HS__FIT_SHAPE_ROUNDS
-#define HS__FIT_SHAPE_ROUNDS 8
+#define HS__FIT_SHAPE_ROUNDS 10
 #endif
 
 hs_status hs__fit_frames(const hs_model *model, const hs__frames *d, hs__run *run, int iterations,

@@ -476,7 +476,9 @@ hs_status hs__solve_small(hs__lp *lp, const hs__solve_config *cfg, hs__solve_rep
         }
         if (ok && rho > 1e-3) { /* accepted */
             const double change = cost - new_cost;
-            cost = evaluate(&w, 1);
+            /* the Jacobians at the new point only if another iteration
+             * follows (a fit's rounds are often a single iteration) */
+            cost = it < cfg->max_iterations && change > tol * new_cost ? evaluate(&w, 1) : new_cost;
             const double t = 2 * rho - 1;
             double f = 1 - t * t * t;
             radius = radius / (f > 1.0 / 3 ? f : 1.0 / 3);
