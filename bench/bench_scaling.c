@@ -104,7 +104,7 @@ int main(int argc, char **argv) {
         }
         stamps st = {{0}, 0};
         hs__solve_config cfg = {HS__FREE_THETA | HS__FREE_BETA | HS__FREE_BASIS | HS__FREE_JOINTS | HS__FREE_CORR,
-                                iters, threads, 1e-12, 0, on_iteration, &st};
+                                iters, threads, 1e-12, 0, 1, on_iteration, &st};
         hs__solve_report rep;
         if (hs__lp_solve(&lp, &cfg, &rep) != HS_OK) { fprintf(stderr, "solve: %s\n", hs_last_error()); return 1; }
         double setup = bench_now() - t1 - (st.n > 0 ? st.t[st.n - 1] - st.t[0] : 0);

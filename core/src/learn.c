@@ -352,10 +352,10 @@ done:
 #define HS__W_KEYPOINTS 300.0
 #endif
 #ifndef HS__FIT_POSE_ROUNDS
-#define HS__FIT_POSE_ROUNDS 2
+#define HS__FIT_POSE_ROUNDS 6
 #endif
 #ifndef HS__FIT_SHAPE_ROUNDS
-#define HS__FIT_SHAPE_ROUNDS 10
+#define HS__FIT_SHAPE_ROUNDS 8
 #endif
 
 hs_status hs__fit_frames(const hs_model *model, const hs__frames *d, hs__run *run, int iterations,
@@ -384,6 +384,7 @@ hs_status hs__fit_frames(const hs_model *model, const hs__frames *d, hs__run *ru
             lp.w_pose_learned = HS__W_POSE_LEARNED;
         }
         lp.w_kp = HS__W_KEYPOINTS;
+        lp.trim_boundary = 1;
         run->num_stages = 2;
         run->stage_index = 0;
         lp.init_density = 1;

@@ -63,6 +63,16 @@ typedef struct hs__lp {
     int32_t *face;        /* N: the correspondence's face (fixed during one solve) */
     double *ab;           /* 2N: its coordinates (unknowns) */
     const double *point_weight; /* N or NULL: per-point data weights (1 by default) */
+    /* Points beyond the model's open boundary (the wrist opening): a point
+     * whose closest surface point lies on a boundary edge is not explained
+     * by the model (a scan's forearm past the wrist cut). With
+     * trim_boundary set, hs__lp_reanchor gives such points weight 0 in
+     * trim_weight (owned; point_weight then points to it); their residual,
+     * tangential to the surface at the rim, is also what a Gauss-Newton step
+     * cannot realize (it would move the correspondence off the surface). */
+    int trim_boundary;
+    double *trim_weight;
+    size_t num_trimmed;
 
     /* unknowns, in solver-friendly layouts */
     double *V;     /* nv * 3K: vertex i's block is V_1[i], V_2[i], ..., V_K[i] */

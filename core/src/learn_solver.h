@@ -22,6 +22,13 @@ typedef struct hs__solve_config {
      * with, so a round does not spend its first iterations on rejected
      * steps to find the damping the last round had already found */
     double initial_radius;
+    /* Walking correspondences (the small solver): a correspondence step
+     * that leaves its triangle walks on into the neighbours
+     * (hs__surface_walk1) instead of stopping at the edge. Ceres cannot
+     * change a residual's parameter blocks during a solve: it stops at the
+     * edge (TriangleManifold) and the walk happens between solves
+     * (hs__lp_reanchor). 0: stop at the edge in both. */
+    int walk;
     /* called after each iteration; non-zero cancels (HS_ERR_CANCELLED) */
     int (*progress)(void *user, int iteration, double cost, double elapsed);
     void *user;

@@ -5,6 +5,7 @@
 #include "learn_state.h"
 
 #include "closest.h"
+#include "topology.h"
 
 #include <pthread.h>
 #include <stdlib.h>
@@ -37,6 +38,9 @@ void hs__lp_free_state(hs__lp *lp) {
     free(lp->face); free(lp->ab); free(lp->V); free(lp->L); free(lp->W); free(lp->beta); free(lp->theta);
     free(lp->cscale);
     lp->cscale = NULL;
+    if (lp->point_weight == lp->trim_weight) lp->point_weight = NULL;
+    free(lp->trim_weight);
+    lp->trim_weight = NULL;
     free(lp->vj_count); free(lp->vj);
     lp->face = NULL; lp->ab = NULL; lp->V = lp->L = lp->W = lp->beta = lp->theta = NULL;
     lp->vj_count = lp->vj = NULL;
@@ -171,9 +175,35 @@ hs_status hs__lp_init_correspondences(hs__lp *lp, int threads) {
     return run_frames(lp, 1, threads);
 }
 
+/* Is (a, b) on a boundary edge of face f (within 1e-9)? Edge 0 is b = 0,
+ * edge 1 a + b = 1, edge 2 a = 0 (topology.h). */
+static int on_boundary(const hs__topology *t, int32_t f, const double *ab) {
+    const int32_t *adj = t->adj + 3 * (size_t)f;
+    return (adj[0] < 0 && ab[1] <= 1e-9) || (adj[1] < 0 && ab[0] + ab[1] >= 1 - 1e-9) ||
+           (adj[2] < 0 && ab[0] <= 1e-9);
+}
+
+static void trim_boundary(hs__lp *lp) {
+    if (!lp->trim_boundary || lp->N == 0) return;
+    if (!lp->trim_weight) {
+        if (lp->point_weight) return; /* the caller's weights rule */
+        lp->trim_weight = hs__alloc(lp->N, sizeof(double), "point weights");
+        if (!lp->trim_weight) return; /* without trimming the fit is still valid */
+        lp->point_weight = lp->trim_weight;
+    }
+    size_t trimmed = 0;
+    for (size_t n = 0; n < lp->N; n++) {
+        const int out = on_boundary(lp->surf->topo, lp->face[n], &lp->ab[2 * n]);
+        lp->trim_weight[n] = out ? 0.0 : 1.0;
+        trimmed += (size_t)out;
+    }
+    lp->num_trimmed = trimmed;
+}
+
 void hs__lp_reanchor(hs__lp *lp, int threads) {
     hs__lp_prepare_frames(lp, 0, lp->F, false);
     run_frames(lp, 0, threads); /* refine-only jobs cannot fail */
+    trim_boundary(lp);
 }
 
 /* ---- stages -------------------------------------------------------------- */
@@ -196,7 +226,7 @@ static int on_iteration(void *user, int iteration, double cost, double elapsed) 
 hs_status hs__lp_stage(hs__lp *lp, unsigned free, int rounds, int iters, const char *name, hs__run *run) {
     stage_ctx ctx = {run, name, 0, rounds, iters};
     hs__solve_config cfg = {free, iters, run->threads, run->function_tolerance > 0 ? run->function_tolerance : 1e-6,
-                            0, on_iteration, &ctx};
+                            0, 1, on_iteration, &ctx};
     for (int r = 0; r < rounds; r++) {
         ctx.round = r;
         if (free & HS__FREE_CORR) hs__lp_reanchor(lp, run->threads);

@@ -37,8 +37,9 @@
 #define SMALL_MAX_F 320
 
 typedef struct {
-    /* per point, fixed during a solve */
-    int32_t *map, *idx, *joints; /* into pools */
+    /* per point, for its current face (rebuilt when a step walks it into
+     * another face) */
+    int32_t *map, *idx, *joints; /* its slot of the pool */
     int raw, count, nj;
 } pt_info;
 
@@ -48,7 +49,9 @@ typedef struct {
     int nf;          /* unknowns of the reduced system */
     int mf;          /* most f columns one point can touch */
     pt_info *pt;     /* N */
-    int32_t *pool;   /* the map / idx / joints lists */
+    int32_t *pool;   /* the map / idx / joints lists: a slot of `slot` entries per point */
+    size_t slot;
+    int32_t *face0;  /* N: faces before a step (to go back on rejection) */
     /* per point: packed Jacobians and residual (robust-scaled) */
     double *Je;      /* N * 6 */
     double *Jf;      /* N * 3 * mf */
@@ -84,9 +87,22 @@ int hs__solve_small_applies(const hs__lp *lp, unsigned free) {
 }
 
 static void ws_free(small_ws *w) {
-    free(w->pt); free(w->pool); free(w->Je); free(w->Jf); free(w->gi); free(w->m); free(w->r);
+    free(w->pt); free(w->pool); free(w->face0); free(w->Je); free(w->Jf); free(w->gi); free(w->m); free(w->r);
     free(w->Ai); free(w->B); free(w->ge); free(w->de); free(w->H); free(w->g); free(w->gfull);
     free(w->Df); free(w->df); free(w->x0); free(w->Jpose); free(w->Jkt); free(w->Jkb);
+}
+
+/* Point n's stencil lists for its current face. */
+static void pt_build(small_ws *w, size_t n) {
+    const hs__lp *lp = w->lp;
+    pt_info *q = &w->pt[n];
+    const int32_t *cv = hs__limit_face_points(lp->surf->lim, lp->face[n], &q->raw);
+    int32_t *p = w->pool + w->slot * n;
+    q->map = p;
+    q->idx = p + q->raw;
+    q->count = hs__lp_unique_stencil(q->raw, cv, q->map, q->idx);
+    q->joints = q->idx + q->count;
+    q->nj = hs__lp_point_joints(lp, q->count, q->idx, q->joints);
 }
 
 static hs_status ws_alloc(small_ws *w, hs__lp *lp, unsigned free) {
@@ -99,15 +115,11 @@ static hs_status ws_alloc(small_ws *w, hs__lp *lp, unsigned free) {
     w->mf = nd + (beta_free ? K - 1 : 0);
     const size_t N = lp->N, mf = (size_t)w->mf, nf = (size_t)w->nf;
     w->pt = hs__alloc(N, sizeof(pt_info), "fit solver");
-    /* lists: per point at most its face's control points (map), as many
-     * unique vertices, and 25 joints */
-    size_t pool = 0;
-    for (size_t n = 0; n < N; n++) {
-        int raw = 0;
-        hs__limit_face_points(lp->surf->lim, lp->face[n], &raw);
-        pool += 2 * (size_t)raw + HS_NUM_JOINTS;
-    }
-    w->pool = hs__alloc(pool, sizeof(int32_t), "fit solver");
+    /* lists: per point at most a face's control points (map), as many
+     * unique vertices, and 25 joints; any face's, since points walk */
+    w->slot = 2 * (size_t)(lp->surf->max_cv > 0 ? lp->surf->max_cv : 1) + HS_NUM_JOINTS;
+    w->pool = hs__alloc(N, w->slot * sizeof(int32_t), "fit solver");
+    w->face0 = hs__alloc(N, sizeof(int32_t), "fit solver");
     w->Je = hs__alloc(N, 6 * sizeof(double), "fit solver");
     w->Jf = hs__alloc(N * 3, mf * sizeof(double), "fit solver");
     w->gi = hs__alloc(N, mf * sizeof(int32_t), "fit solver");
@@ -126,22 +138,12 @@ static hs_status ws_alloc(small_ws *w, hs__lp *lp, unsigned free) {
     w->Jpose = hs__alloc(2 * (size_t)nd * nd, sizeof(double), "fit solver");
     w->Jkt = hs__alloc(3 * HS_NUM_JOINTS * (size_t)nd, sizeof(double), "fit solver");
     w->Jkb = hs__alloc(3 * HS_NUM_JOINTS * (size_t)(K > 1 ? K - 1 : 1), sizeof(double), "fit solver");
-    if (!w->pt || !w->pool || !w->Je || !w->Jf || !w->gi || !w->m || !w->r || !w->Ai || !w->B || !w->ge || !w->de ||
+    if (!w->pt || !w->pool || !w->face0 || !w->Je || !w->Jf || !w->gi || !w->m || !w->r || !w->Ai || !w->B || !w->ge || !w->de ||
         !w->H || !w->g || !w->gfull || !w->Df || !w->df || !w->x0 || !w->Jpose || !w->Jkt || !w->Jkb) {
         ws_free(w);
         return HS_ERR_NO_MEMORY;
     }
-    int32_t *p = w->pool;
-    for (size_t n = 0; n < N; n++) {
-        pt_info *q = &w->pt[n];
-        const int32_t *cv = hs__limit_face_points(lp->surf->lim, lp->face[n], &q->raw);
-        q->map = p;
-        q->idx = p + q->raw;
-        q->count = hs__lp_unique_stencil(q->raw, cv, q->map, q->idx);
-        q->joints = q->idx + q->count;
-        q->nj = hs__lp_point_joints(lp, q->count, q->idx, q->joints);
-        p = q->joints + q->nj;
-    }
+    for (size_t n = 0; n < N; n++) pt_build(w, n);
     return HS_OK;
 }
 
@@ -459,11 +461,27 @@ hs_status hs__solve_small(hs__lp *lp, const hs__solve_config *cfg, hs__solve_rep
             /* try the step (keep the current point to go back to) */
             get_f(&w, w.x0);
             memcpy(w.x0 + nf, lp->ab, sizeof(double) * 2 * N);
+            memcpy(w.face0, lp->face, sizeof(int32_t) * N);
             double *x1 = gd; /* gd is free again */
             for (int c = 0; c < nf; c++) x1[c] = w.x0[c] + w.df[c];
             set_f(&w, x1);
-            for (size_t n = 0; n < N; n++) { /* TriangleManifold's Plus */
+            for (size_t n = 0; n < N; n++) {
                 double a = lp->ab[2 * n] + w.de[2 * n], b = lp->ab[2 * n + 1] + w.de[2 * n + 1];
+                if (cfg->walk && (a < 0 || b < 0 || a + b > 1)) {
+                    /* walk on over the current surface (the caches still
+                     * hold the linearization point's posed meshes) */
+                    double u[2] = {lp->ab[2 * n], lp->ab[2 * n + 1]}, step[2] = {w.de[2 * n], w.de[2 * n + 1]};
+                    int32_t fc = lp->face[n];
+                    hs__surface_walk1(lp->surf, lp->cache[lp->frame[n]].P, &fc, u, step, NULL);
+                    lp->ab[2 * n] = u[0];
+                    lp->ab[2 * n + 1] = u[1];
+                    if (fc != lp->face[n]) {
+                        lp->face[n] = fc;
+                        pt_build(&w, n);
+                    }
+                    continue;
+                }
+                /* TriangleManifold's Plus: stop at the edge */
                 if (a < 0) a = 0;
                 if (b < 0) b = 0;
                 const double sum = a + b;
@@ -490,6 +508,11 @@ hs_status hs__solve_small(hs__lp *lp, const hs__solve_config *cfg, hs__solve_rep
             if (ok) { /* back to where we were */
                 set_f(&w, w.x0);
                 memcpy(lp->ab, w.x0 + nf, sizeof(double) * 2 * N);
+                for (size_t n = 0; n < N; n++)
+                    if (lp->face[n] != w.face0[n]) {
+                        lp->face[n] = w.face0[n];
+                        pt_build(&w, n);
+                    }
             }
             radius /= decrease_factor;
             decrease_factor *= 2;

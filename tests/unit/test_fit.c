@@ -211,7 +211,7 @@ static void test_small_solver_matches_ceres(void) {
         memcpy(ab0, lp.ab, sizeof(double) * 2 * N);
         memcpy(face0, lp.face, sizeof(int32_t) * N);
         memcpy(b0, lp.beta, sizeof b0);
-        hs__solve_config cfg = {frees[c], 8, 1, 1e-9, 0, NULL, NULL};
+        hs__solve_config cfg = {frees[c], 8, 1, 1e-9, 0, 0, NULL, NULL}; /* walk 0: Ceres stops at the edge too */
         CHECK(hs__solve_small_applies(&lp, cfg.free));
         hs__solve_report rc, rs;
         CHECK_OK(hs__solve(&lp, &cfg, &rc));
@@ -235,6 +235,28 @@ static void test_small_solver_matches_ceres(void) {
             hs__lp_prepare_frames(&lp, 0, lp.F, false);
             hs__lp_reanchor(&lp, 1);
         }
+    }
+    { /* walking correspondences (the small solver's own): points cross into
+       * neighbouring faces during the solve, and the solve gets at least as far */
+        double cost[2];
+        int moved[2];
+        for (int walk = 0; walk < 2; walk++) {
+            memcpy(lp.theta, d.theta0, sizeof(double) * nth);
+            memcpy(lp.beta, beta0, sizeof beta0);
+            hs__lp_prepare_frames(&lp, 0, lp.F, false);
+            CHECK_OK(hs__lp_init_correspondences(&lp, 1));
+            memcpy(face0, lp.face, sizeof(int32_t) * N);
+            hs__solve_config cfg = {HS__FREE_THETA | HS__FREE_BETA | HS__FREE_CORR, 8, 1, 1e-9, 0, walk, NULL, NULL};
+            hs__solve_report rs;
+            CHECK_OK(hs__solve_small(&lp, &cfg, &rs));
+            cost[walk] = rs.final_cost;
+            moved[walk] = 0;
+            for (size_t n = 0; n < N; n++) moved[walk] += lp.face[n] != face0[n];
+        }
+        fprintf(stderr, "  walking: cost %.6g (%d points changed face) vs %.6g stopping at edges\n", cost[1], moved[1],
+                cost[0]);
+        CHECK(moved[0] == 0 && moved[1] > 0);
+        CHECK(cost[1] <= 1.01 * cost[0]);
     }
     free(th0); free(ab0); free(face0);
     hs__lp_free_state(&lp);

@@ -132,6 +132,65 @@ static void test_data_jacobians(void) {
 }
 
 /* Pose fitting alone recovers the poses of frames sampled on the template. */
+/* Points past the model's open boundary (a forearm behind the wrist
+ * opening) are weighed out when the correspondences are re-anchored; points
+ * on the surface are not. */
+static void test_boundary_trim(void) {
+    hs_model *m = NULL;
+    CHECK_OK(hs_model_create_template(&m));
+    hs_surface *surf = NULL;
+    CHECK_OK(hs_surface_create(m, &surf));
+    hs__frames d;
+    CHECK_OK(hs__frames_alloc(&d, 1, m->ndof));
+    d.S = 1;
+    d.F = 1;
+    const size_t nv3 = 3 * (size_t)m->nv;
+    double *P = malloc(sizeof(double) * nv3), beta[1] = {1};
+    CHECK_OK(hs_model_pose(m, beta, 1, d.theta0, m->ndof, P, nv3, NULL, 0)); /* the rest pose */
+    const int on = 400, off = 40;
+    d.x = malloc(sizeof(double) * 3 * (on + off));
+    d.frame = calloc(on + off, sizeof(int32_t));
+    tu_rng rng = {21};
+    for (int i = 0; i < on; i++) {
+        int32_t face = (int32_t)(tu_uniform(&rng) * m->nf);
+        double a = tu_uniform(&rng), b = tu_uniform(&rng);
+        if (a + b > 1) { a = 1 - a; b = 1 - b; }
+        a = 1.0 / 3 + 0.9 * (a - 1.0 / 3); /* off the edges */
+        b = 1.0 / 3 + 0.9 * (b - 1.0 / 3);
+        hs__surface_eval1(surf, P, face, a, b, &d.x[3 * i], NULL, NULL);
+    }
+    for (int i = 0; i < off; i++) { /* a forearm: 2-5 cm behind the wrist opening (y = -2 cm) */
+        double *x = &d.x[3 * (on + i)];
+        const double t = 6.283185307 * tu_uniform(&rng);
+        x[0] = 0.02 * cos(t);
+        x[1] = -0.04 - 0.03 * tu_uniform(&rng);
+        x[2] = 0.012 * sin(t);
+    }
+    d.N = (size_t)(on + off);
+    d.frame_first[1] = d.N;
+    hs__tables t;
+    CHECK_OK(hs__tables_build(m, &t));
+    hs__lp lp;
+    CHECK_OK(hs__lp_setup(&lp, m, surf, &t, &d, 1, m->basis_v, m->basis_l, m->skin_w, beta));
+    lp.trim_boundary = 1;
+    CHECK_OK(hs__lp_init_correspondences(&lp, 1));
+    hs__lp_reanchor(&lp, 1);
+    CHECK(lp.point_weight == lp.trim_weight && lp.trim_weight);
+    int on_cut = 0, off_kept = 0;
+    for (int i = 0; i < on; i++) on_cut += lp.trim_weight[i] == 0.0;
+    for (int i = on; i < on + off; i++) off_kept += lp.trim_weight[i] != 0.0;
+    fprintf(stderr, "  trimmed %zu: %d of %d surface points, %d of %d forearm points kept\n", lp.num_trimmed, on_cut,
+            on, off_kept, off);
+    CHECKF(on_cut == 0 && off_kept == 0, "%d surface points trimmed, %d forearm points kept", on_cut, off_kept);
+    hs__lp_free_state(&lp);
+    CHECK(lp.trim_weight == NULL && lp.point_weight == NULL);
+    hs__tables_free(&t);
+    hs__frames_free(&d);
+    hs_surface_destroy(surf);
+    free(P);
+    hs_model_destroy(m);
+}
+
 static void test_fit_template_frames(void) {
     hs_model *m = NULL;
     CHECK_OK(hs_model_create_template(&m));
@@ -327,6 +386,7 @@ static void test_learn_arguments(void) {
 int main(void) {
     RUN(test_learn_arguments);
     RUN(test_data_jacobians);
+    RUN(test_boundary_trim);
     RUN(test_fit_template_frames);
     RUN(test_learn_end_to_end);
     return test_summary();
