@@ -384,7 +384,6 @@ hs_status hs__fit_frames(const hs_model *model, const hs__frames *d, hs__run *ru
             lp.w_pose_learned = HS__W_POSE_LEARNED;
         }
         lp.w_kp = HS__W_KEYPOINTS;
-        lp.trim_boundary = 1;
         run->num_stages = 2;
         run->stage_index = 0;
         lp.init_density = 1;

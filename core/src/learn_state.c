@@ -17,6 +17,7 @@ void hs__lp_default_weights(hs__lp *lp) {
      * 1 mm of one data point's residual. */
     lp->w_data = 1000.0;
     lp->robust_scale = 0.005;   /* Cauchy kernel at 5 mm: forearm and flying points barely pull */
+    lp->trim_boundary = 1;      /* points beyond the wrist opening weigh nothing (learn_problem.h) */
     /* shape regularizers: tuned on the synthetic benchmark (10 subjects x
      * 3 frames, held-out subjects): 10x weaker or 3x stronger generalized worse */
     lp->w_lap = 1000.0 * 30.0;  /* the mean keeps the template's local shape */
