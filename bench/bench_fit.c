@@ -72,7 +72,7 @@ static void angle_error(const hs_model *m, const double *a, const double *b, dou
     }
 }
 
-/* IK from a frame's noisy keypoints with the mean shape. */
+/* IK from a frame's noisy keypoints with the mean shape (hs_model_fit_keypoints' default sigma). */
 static int ik_pose(const hs_model *m, const char *json_path, double *theta) {
     hs_scan *scan = NULL;
     hs_scan_options so;
@@ -83,7 +83,7 @@ static int ik_pose(const hs_model *m, const char *json_path, double *theta) {
     double kp[75], beta[HS__MAX_COMPONENTS] = {1};
     int32_t present[25];
     int ok = hs_scan_get_keypoints(scan, kp, 75, present, 25) == HS_OK &&
-             hs_model_fit_keypoints(m, beta, (size_t)m->K, kp, 75, present, 25, 0.010, theta, (size_t)m->ndof,
+             hs_model_fit_keypoints(m, beta, (size_t)m->K, kp, 75, present, 25, 0, theta, (size_t)m->ndof,
                                     NULL) == HS_OK;
     hs_scan_destroy(scan);
     return ok;
@@ -112,7 +112,7 @@ static int ik_pose_true_skeleton(const hs_model *m, const char *json_path, doubl
     int32_t present[25];
     hs__ik_result r;
     ok = hs_scan_get_keypoints(scan, kp, 75, present, 25) == HS_OK &&
-         hs__ik_solve(m, L, kp, present, 0.010, theta, &r) == HS_OK;
+         hs__ik_solve(m, L, kp, present, HS__IK_DEFAULT_SIGMA, theta, &r) == HS_OK;
     hs_scan_destroy(scan);
     return ok;
 }

@@ -188,10 +188,13 @@ HS_API hs_status hs_model_pose(const hs_model *model, const double *beta, size_t
  * joint limits (soft). keypoints: 75 doubles (x, y, z per joint, joint
  * order, the model's or a camera's frame); present: 25 flags, non-zero for
  * the keypoints given (the wrist and at least 4 more are required; the values
- * of absent ones are ignored). keypoint_sigma: the keypoints' noise level in
- * metres (0: 0.01, a hand tracker's), which weighs a prior on each joint
- * angle (centred in its range) against the keypoints: pass a small value
- * (1e-4) for exact keypoints. rms (may be NULL) receives the root-mean-square
+ * of absent ones are ignored). keypoint_sigma: the keypoints' error against
+ * the model's joints in metres: their noise and the mismatch between the
+ * shape beta's skeleton and the hand's (0: 0.02, right for a hand tracker's
+ * ~10 mm keypoints on the model's mean skeleton: chosen on validation
+ * subjects, docs/learning.md). It weighs the pose prior (the model's learned
+ * one, else one per joint angle centred in its range) against the
+ * keypoints: pass a small value (1e-4) for exact keypoints. rms (may be NULL) receives the root-mean-square
  * keypoint error of the solution, metres. Deterministic; ~1 ms. */
 HS_API hs_status hs_model_fit_keypoints(const hs_model *model, const double *beta, size_t beta_count,
                                         const double *keypoints, size_t keypoints_count,
@@ -600,7 +603,9 @@ HS_API hs_status hs_synth_dataset(const char *folder, const hs_synth_options *op
  *     distance <= radius from the keypoints' centroid, and at most 2.5 cm
  *     behind the wrist (the plane through the wrist keypoint whose normal
  *     points to the other keypoints' centroid: the forearm is cut off), then
- *     the largest 4-connected component of the image grid;
+ *     the largest 4-connected component of the image grid. A frame whose
+ *     only init is a pose (of the template's DOF count) is segmented the
+ *     same way around the template skeleton's joints in that pose;
  *  3. flying-pixel removal: a pixel with fewer than 3 of its 8 neighbours
  *     continuous with it (|dz| <= 3 z/f + 2 depth_scale + 2 mm) is dropped;
  *  4. outlier removal: a point with fewer than 4 neighbours within about

@@ -17,8 +17,12 @@ typedef struct hs__ik_result {
     double max_err;  /* largest keypoint error, metres */
 } hs__ik_result;
 
-/* Keypoint noise assumed when the caller gives none: a hand tracker's. */
-#define HS__IK_DEFAULT_SIGMA 0.010
+/* Keypoint error assumed when the caller gives none: a hand tracker's
+ * ~10 mm noise plus the mismatch of the model's mean skeleton with the
+ * user's; on the validation subjects (3000-3019, 10 mm keypoints, learned
+ * prior) the IK's mean angle error is 5.7 / 5.1 / 5.0 / 5.1 / 5.4 deg for
+ * 10 / 15 / 20 / 25 / 30 mm. */
+#define HS__IK_DEFAULT_SIGMA 0.020
 
 /* keypoints: 75 doubles (joint order), present: 25 flags; L: the rest joint
  * locations of the subject (L(beta)); sigma: the keypoints' noise (metres,
