@@ -112,7 +112,7 @@ static int ik_pose_true_skeleton(const hs_model *m, const char *json_path, doubl
     int32_t present[25];
     hs__ik_result r;
     ok = hs_scan_get_keypoints(scan, kp, 75, present, 25) == HS_OK &&
-         hs__ik_solve(m, L, kp, present, HS__IK_DEFAULT_SIGMA, theta, &r) == HS_OK;
+         hs__ik_solve(m, L, kp, present, hs__ik_default_sigma(m), theta, &r) == HS_OK;
     hs_scan_destroy(scan);
     return ok;
 }

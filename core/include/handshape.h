@@ -190,9 +190,10 @@ HS_API hs_status hs_model_pose(const hs_model *model, const double *beta, size_t
  * the keypoints given (the wrist and at least 4 more are required; the values
  * of absent ones are ignored). keypoint_sigma: the keypoints' error against
  * the model's joints in metres: their noise and the mismatch between the
- * shape beta's skeleton and the hand's (0: 0.02, right for a hand tracker's
- * ~10 mm keypoints on the model's mean skeleton: chosen on validation
- * subjects, docs/learning.md). It weighs the pose prior (the model's learned
+ * shape beta's skeleton and the hand's (0: for a hand tracker's ~10 mm
+ * keypoints, 0.02 with a model's learned pose prior, which can absorb the
+ * mismatch of its mean skeleton, else 0.01; chosen on validation subjects,
+ * docs/learning.md). It weighs the pose prior (the model's learned
  * one, else one per joint angle centred in its range) against the
  * keypoints: pass a small value (1e-4) for exact keypoints. rms (may be NULL) receives the root-mean-square
  * keypoint error of the solution, metres. Deterministic; ~1 ms. */

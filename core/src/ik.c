@@ -275,7 +275,7 @@ hs_status hs_model_fit_keypoints(const hs_model *m, const double *beta, size_t b
     HS_TRY(hs__check_finite(beta, beta_count, fn, "beta"));
     if (!(keypoint_sigma >= 0 && keypoint_sigma < 1))
         return hs__error(HS_ERR_OUT_OF_RANGE, "%s: keypoint_sigma %g m is outside [0, 1)", fn, keypoint_sigma);
-    if (keypoint_sigma == 0) keypoint_sigma = HS__IK_DEFAULT_SIGMA;
+    if (keypoint_sigma == 0) keypoint_sigma = hs__ik_default_sigma(m);
     int np = 0;
     for (int j = 0; j < HS_NUM_JOINTS; j++) {
         if (!present[j]) continue;
@@ -298,4 +298,8 @@ hs_status hs_model_fit_keypoints(const hs_model *m, const double *beta, size_t b
     if (rms) *rms = r.rms;
     hs__clear_error();
     return HS_OK;
+}
+
+double hs__ik_default_sigma(const hs_model *m) {
+    return m && m->pose_n > 0 && m->pose_n == m->ndof - 6 ? HS__IK_SIGMA_LEARNED : HS__IK_SIGMA_GENERIC;
 }

@@ -18,11 +18,18 @@ typedef struct hs__ik_result {
 } hs__ik_result;
 
 /* Keypoint error assumed when the caller gives none: a hand tracker's
- * ~10 mm noise plus the mismatch of the model's mean skeleton with the
- * user's; on the validation subjects (3000-3019, 10 mm keypoints, learned
- * prior) the IK's mean angle error is 5.7 / 5.1 / 5.0 / 5.1 / 5.4 deg for
- * 10 / 15 / 20 / 25 / 30 mm. */
-#define HS__IK_DEFAULT_SIGMA 0.020
+ * ~10 mm noise; with a model's learned pose prior, 20 mm (the noise plus the
+ * mismatch of the model's mean skeleton with the user's, which the prior
+ * can absorb): on the validation subjects (3000-3019, 10 mm keypoints) the
+ * IK's mean angle error under the learned prior is 5.7 / 5.1 / 5.0 / 5.1 /
+ * 5.4 deg for 10 / 15 / 20 / 25 / 30 mm, while under the generic mid-range
+ * prior (the template, learning's start) a larger value only pulls towards
+ * mid-range (held-out error of the fits after learning: 1.50 -> 1.70 mm). */
+#define HS__IK_SIGMA_GENERIC 0.010
+#define HS__IK_SIGMA_LEARNED 0.020
+/* The default for model m: HS__IK_SIGMA_LEARNED if it has a learned pose
+ * prior, else HS__IK_SIGMA_GENERIC. */
+double hs__ik_default_sigma(const hs_model *m);
 
 /* keypoints: 75 doubles (joint order), present: 25 flags; L: the rest joint
  * locations of the subject (L(beta)); sigma: the keypoints' noise (metres,

@@ -56,7 +56,7 @@ static hs_status add_scan(hs__frames *d, const hs_model *tmpl, const hs_scan *sc
         HS_TRY(hs_scan_get_init_pose(scan, th, (size_t)nd));
     } else if (info.has_keypoints) {
         hs__ik_result r;
-        HS_TRY(hs__ik_solve(tmpl, tmpl->basis_l, kp, present, HS__IK_DEFAULT_SIGMA, th, &r));
+        HS_TRY(hs__ik_solve(tmpl, tmpl->basis_l, kp, present, hs__ik_default_sigma(tmpl), th, &r));
     } else {
         return hs__error(HS_ERR_FORMAT, "%s: the frame has no 'init' (keypoints or pose) to start from", path);
     }
