@@ -88,7 +88,7 @@ static void evaluate(const hs_model *model, const hs_model *tmpl, const hs_datas
                 fprintf(stderr, "load: %s\n", hs_last_error());
                 exit(1);
             }
-        hs__run run = {NULL, NULL, bench_now(), 0, 1, 1, g_fit_tol};
+        hs__run run = {NULL, NULL, bench_now(), 0, 1, 1, g_fit_tol, 0};
         hs__fit_result res = {0};
         double t0 = bench_now();
         if (hs__fit_frames(model, &d, &run, g_fit_iters, g_shape_prior, &res) != HS_OK) { fprintf(stderr, "fit: %s\n", hs_last_error()); exit(1); }
@@ -210,7 +210,7 @@ int main(int argc, char **argv) {
         o.iterations = iters;
         o.learn_weights = learnw;
         o.smoothness = smooth;
-        hs__run run = {progress, NULL, bench_now(), 0, 1, 2, 0};
+        hs__run run = {progress, NULL, bench_now(), 0, 1, 2, 0, 0};
         hs_model *model = NULL;
         hs__learn_report rep;
         char mpath[700] = "";

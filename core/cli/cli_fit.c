@@ -23,7 +23,7 @@ static void help(FILE *f) {
             "  --level L          subdivision level of the exported mesh (default 2)\n"
             "  --animation        add the preview animation to the glTF\n"
             "  --points N         points per frame (default 1000)\n"
-            "  --iterations I     solver iterations per round (default 1, 14 rounds)\n");
+            "  --iterations I     solver iterations per round (default 1, at most 14 rounds)\n");
 }
 
 int cli_fit(int argc, char **argv) {

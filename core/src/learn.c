@@ -351,6 +351,12 @@ done:
 #ifndef HS__W_KEYPOINTS
 #define HS__W_KEYPOINTS 300.0
 #endif
+/* A fit's stage ends early when a round lowers the cost by less than this
+ * fraction: on 40 fresh subjects (5000-5039) the same error (1.55 mm) with
+ * 24 instead of 28 solver iterations; 1e-3 gave 1.56 mm. */
+#ifndef HS__FIT_STAGE_TOLERANCE
+#define HS__FIT_STAGE_TOLERANCE 3e-4
+#endif
 #ifndef HS__FIT_POSE_ROUNDS
 #define HS__FIT_POSE_ROUNDS 6
 #endif
@@ -384,6 +390,7 @@ hs_status hs__fit_frames(const hs_model *model, const hs__frames *d, hs__run *ru
             lp.w_pose_learned = HS__W_POSE_LEARNED;
         }
         lp.w_kp = HS__W_KEYPOINTS;
+        run->stage_tolerance = HS__FIT_STAGE_TOLERANCE;
         run->num_stages = 2;
         run->stage_index = 0;
         lp.init_density = 1;
@@ -438,7 +445,7 @@ hs_status hs_learn(const hs_dataset *ds, const hs_learn_options *opt, hs_progres
     HS_TRY(check_options(&o, fn));
     hs_model *tmpl = NULL;
     HS_TRY(hs_model_create_template(&tmpl));
-    hs__run run = {progress, user, hs__now(), 0, 1, o.threads, 0};
+    hs__run run = {progress, user, hs__now(), 0, 1, o.threads, 0, 0};
     hs__frames d;
     hs_status st = hs__frames_load_dataset(ds, tmpl, o.max_points, progress, user, run.t0, &d);
     if (st == HS_OK) {

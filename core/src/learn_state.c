@@ -7,6 +7,7 @@
 #include "closest.h"
 #include "topology.h"
 
+#include <math.h>
 #include <pthread.h>
 #include <stdlib.h>
 #include <string.h>
@@ -228,12 +229,17 @@ hs_status hs__lp_stage(hs__lp *lp, unsigned free, int rounds, int iters, const c
     stage_ctx ctx = {run, name, 0, rounds, iters};
     hs__solve_config cfg = {free, iters, run->threads, run->function_tolerance > 0 ? run->function_tolerance : 1e-6,
                             0, 1, on_iteration, &ctx};
+    double last = HUGE_VAL;
     for (int r = 0; r < rounds; r++) {
         ctx.round = r;
         if (free & HS__FREE_CORR) hs__lp_reanchor(lp, run->threads);
         hs__solve_report rep;
         HS_TRY(hs__lp_solve(lp, &cfg, &rep));
         cfg.initial_radius = rep.final_radius < 1e4 ? rep.final_radius : 1e4; /* the next round starts where this one ended */
+        /* a stage whose round (re-anchoring and solve) no longer lowers the
+         * cost by stage_tolerance of it is done */
+        if (run->stage_tolerance > 0 && last - rep.final_cost < run->stage_tolerance * rep.final_cost) break;
+        last = rep.final_cost;
     }
     if (free & HS__FREE_CORR) hs__lp_reanchor(lp, run->threads);
     run->stage_index++;

@@ -23,6 +23,9 @@ typedef struct hs__run {
     int stage_index, num_stages;
     int threads;
     double function_tolerance; /* of each solve (0: 1e-6) */
+    /* a stage stops when a round lowers the cost by less than this fraction
+     * of it (0: every round runs) */
+    double stage_tolerance;
 } hs__run;
 
 /* Set up lp over frames d for a model with K components whose basis is

@@ -198,7 +198,7 @@ static void test_fit_template_frames(void) {
     CHECK_OK(hs_surface_create(m, &surf));
     hs__frames d;
     make_frames(m, surf, 1, 2, 300, 0.0, 17, &d);
-    hs__run run = {NULL, NULL, hs__now(), 0, 1, 2, 0};
+    hs__run run = {NULL, NULL, hs__now(), 0, 1, 2, 0, 0};
     hs__fit_result res = {0};
     CHECK_OK(hs__fit_frames(m, &d, &run, 10, 1.0, &res));
     fprintf(stderr, "  fit of 2 frames on the template: point error mean %.3f mm, 95th %.3f mm (%.2f s)\n",
@@ -227,7 +227,7 @@ static double true_surface_error(const hs_model *model, const hs_model *tmpl, co
         CHECK_OK(hs__frames_alloc(&d, 1, model->ndof));
         d.S = 1;
         CHECK_OK(hs__frames_add_file(&d, tmpl, hs_dataset_frame_path(ds, s, 0), 0, 300));
-        hs__run run = {NULL, NULL, hs__now(), 0, 1, 2, 0};
+        hs__run run = {NULL, NULL, hs__now(), 0, 1, 2, 0, 0};
         hs__fit_result res = {0};
         CHECK_OK(hs__fit_frames(model, &d, &run, 8, 1.0, &res));
         hs__cloud gt;
@@ -282,7 +282,7 @@ static void test_learn_end_to_end(void) {
     lo.components = 3;
     lo.rounds = 2;
     lo.iterations = 6;
-    hs__run run = {NULL, NULL, hs__now(), 0, 1, 2, 0};
+    hs__run run = {NULL, NULL, hs__now(), 0, 1, 2, 0, 0};
     hs_model *learned = NULL, *base = NULL;
     hs__learn_report rep;
     CHECK_OK(hs__learn_frames(tmpl, &d, &lo, &run, &learned, &rep));
