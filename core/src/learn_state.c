@@ -236,9 +236,12 @@ hs_status hs__lp_stage(hs__lp *lp, unsigned free, int rounds, int iters, const c
         hs__solve_report rep;
         HS_TRY(hs__lp_solve(lp, &cfg, &rep));
         cfg.initial_radius = rep.final_radius < 1e4 ? rep.final_radius : 1e4; /* the next round starts where this one ended */
-        /* a stage whose round (re-anchoring and solve) no longer lowers the
-         * cost by stage_tolerance of it is done */
-        if (run->stage_tolerance > 0 && last - rep.final_cost < run->stage_tolerance * rep.final_cost) break;
+        /* a stage whose round (re-anchoring and an accepted step) no longer
+         * lowers the cost by stage_tolerance of it is done; a round whose
+         * step was rejected only shrank the trust region: go on */
+        if (run->stage_tolerance > 0 && rep.final_cost < rep.initial_cost &&
+            last - rep.final_cost < run->stage_tolerance * rep.final_cost)
+            break;
         last = rep.final_cost;
     }
     if (free & HS__FREE_CORR) hs__lp_reanchor(lp, run->threads);
