@@ -111,7 +111,8 @@ static int keypoints_from_pose(const hs__scan_meta *meta, double *kp, int32_t *p
     hs__template_skeleton(L, frames);
     hs__fk fk;
     hs__fk_compute_skeleton(hs__dof_table_get(), hs__dof_table_size(), frames, L, meta->pose, &fk);
-    for (int i = 0; i < 3 * HS_NUM_JOINTS; i++) if (!isfinite(fk.g[i])) return 0;
+    for (int i = 0; i < 3 * HS_NUM_JOINTS; i++) /* the bound of sidecar keypoints */
+        if (!isfinite(fk.g[i]) || fabs(fk.g[i]) > 1e3) return 0;
     memcpy(kp, fk.g, sizeof(double) * 3 * HS_NUM_JOINTS);
     if (meta->is_left) mirror(kp, HS_NUM_JOINTS);
     for (int j = 0; j < HS_NUM_JOINTS; j++) present[j] = 1;

@@ -896,6 +896,17 @@ static void test_pose_only_segmentation(void) {
         free(P);
         hs_scan_destroy(ks);
         hs_scan_destroy(ps);
+        /* an absurd pose (1e300 m away) places no keypoints: the frame loads
+         * unsegmented or fails cleanly, never out of bounds (ASan/UBSan) */
+        json_t *r2 = json_load_file(out, 0, &err);
+        json_t *th = json_object_get(json_object_get(json_object_get(r2, "init"), "pose"), "theta");
+        json_array_set_new(th, 0, json_real(1e300));
+        CHECK(json_dump_file(r2, out, 0) == 0);
+        json_decref(r2);
+        hs_scan *bs = NULL;
+        hs_status st = hs_scan_load(out, &o, &bs);
+        CHECK(st == HS_OK || hs_last_error()[0] != 0);
+        hs_scan_destroy(bs);
     }
 }
 
