@@ -354,6 +354,12 @@ done:
 /* A fit's stage ends early when a round lowers the cost by less than this
  * fraction: on 40 fresh subjects (5000-5039) the same error (1.55 mm) with
  * 24 instead of 28 solver iterations; 1e-3 gave 1.56 mm. */
+/* Newton iterations per closest-point walk at a fit's re-anchorings: the
+ * steps walk the correspondences too, so 2 suffice (40 fresh subjects: 1.55
+ * mm with 2 or 4; instructions per fit 1.77 G -> 1.50 G, callgrind). */
+#ifndef HS__FIT_REANCHOR_ITERS
+#define HS__FIT_REANCHOR_ITERS 2
+#endif
 #ifndef HS__FIT_STAGE_TOLERANCE
 #define HS__FIT_STAGE_TOLERANCE 3e-4
 #endif
@@ -390,6 +396,7 @@ hs_status hs__fit_frames(const hs_model *model, const hs__frames *d, hs__run *ru
             lp.w_pose_learned = HS__W_POSE_LEARNED;
         }
         lp.w_kp = HS__W_KEYPOINTS;
+        lp.reanchor_iters = HS__FIT_REANCHOR_ITERS;
         run->stage_tolerance = HS__FIT_STAGE_TOLERANCE;
         run->num_stages = 2;
         run->stage_index = 0;

@@ -71,6 +71,8 @@ typedef struct hs__lp {
      * tangential to the surface at the rim, is also what a Gauss-Newton step
      * cannot realize (it would move the correspondence off the surface). */
     int trim_boundary;
+    /* Newton iterations of each re-anchoring's closest-point walk (0: 4) */
+    int reanchor_iters;
     double *trim_weight;
     size_t num_trimmed;
 

@@ -148,7 +148,7 @@ static void *corr_job(void *arg) {
             if (st != HS_OK) { jb->st = st; return NULL; }
         } else {
             for (size_t n = n0; n < n1; n++)
-                hs__closest_refine(lp->surf, P, lp->x + 3 * n, &lp->face[n], &lp->ab[2 * n], 4, NULL);
+                hs__closest_refine(lp->surf, P, lp->x + 3 * n, &lp->face[n], &lp->ab[2 * n], lp->reanchor_iters > 0 ? lp->reanchor_iters : 4, NULL);
         }
     }
     return NULL;
