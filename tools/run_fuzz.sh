@@ -20,7 +20,8 @@ srcs=("$here/core/src/scan.c" "$here/core/src/scan_json.c" "$here/core/src/scan_
       "$here/core/src/scan_ply.c" "$here/core/src/preprocess.c" "$here/core/src/error.c"
       "$here/core/src/alloc.c" "$here/core/src/skeleton.c"
       "$here/core/src/model_file.c" "$here/core/src/model.c" "$here/core/src/pose.c" # + the .hsm loader
-      "$here/core/src/atomic_file.c" "$here/core/src/linalg.c" "$here/core/src/scratch.c")
+      "$here/core/src/atomic_file.c" "$here/core/src/linalg.c" "$here/core/src/scratch.c"
+      "$here/core/src/template_shape.c") # the template skeleton (pose-only segmentation)
 libs=(-lpng -ljansson -lm)
 status=0
 for t in scan_json_png:png_json ply:ply hsm:hsm; do
