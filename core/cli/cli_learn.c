@@ -21,7 +21,7 @@ static void help(FILE *f) {
             "                    completed separately, then PCA), template (template + scale)\n"
             "  --points N        points per frame after preprocessing (default 1000)\n"
             "  --iterations I    solver iterations per round (default 10)\n"
-            "  --rounds R        rounds of the joint fit, re-anchoring between (default 3)\n"
+            "  --rounds R        rounds of the joint fit, re-anchoring between (default 1)\n"
             "  --robust-scale M  scale of the robust kernel, metres (default 0.005)\n"
             "  --learn-weights   learn the skinning weights too (default: the template's)\n"
             "  --smoothness X    scale of the shape regularizers (default 1)\n"

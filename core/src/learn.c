@@ -27,7 +27,7 @@ static void options_defaults(const hs_learn_options *in, hs_learn_options *o) {
     if (o->components == 0) o->components = 6;
     if (o->max_points == 0) o->max_points = 1000;
     if (o->iterations == 0) o->iterations = 10;
-    if (o->rounds == 0) o->rounds = 3;
+    if (o->rounds == 0) o->rounds = 1; /* the joint stage stopped early generalizes better (docs/learning.md) */
     if (o->robust_scale == 0) o->robust_scale = 0.005;
     if (o->threads == 0) o->threads = 2;
     if (o->smoothness == 0) o->smoothness = 1;
