@@ -5,7 +5,6 @@
 #include "pose.h"
 
 #include "skeleton.h"
-#include "template_shape.h"
 
 #include <string.h>
 
@@ -84,13 +83,6 @@ void hs__rotvec_left_jacobian(const double *w, double *J) {
 
 void hs__fk_compute(const hs_model *m, const double *L, const double *theta, hs__fk *fk) {
     hs__fk_compute_skeleton(m->dofs, m->ndof, m->frames, L, theta, fk);
-}
-
-void hs__template_skeleton(double *L, double *frames) {
-    hs__hand_shape s;
-    hs__hand_shape_init(&s);
-    for (int i = 0; i < 3 * HS_NUM_JOINTS; i++) L[i] = s.joints[i] * 1e-3;
-    hs__compute_rest_frames(L, frames);
 }
 
 void hs__fk_compute_skeleton(const hs__dof *dofs, int ndof, const double *frames, const double *L,
@@ -188,6 +180,24 @@ static inline bool in_subtree(int i, int j) {
     return false;
 }
 
+/* The global DOFs' columns of the Jacobian of a posed point p (3 x ndof,
+ * row-major): dp/dt = I, dp/domega = -[p - t]x J_l(omega). Other columns are
+ * left as they are. */
+static void global_dof_columns(const hs_model *m, const hs__fk *fk, const double *theta, const double *p,
+                               double *J) {
+    const int nd = m->ndof;
+    double r[3];
+    hs__v3_sub(p, theta, r);
+    double K[9] = {0, r[2], -r[1], -r[2], 0, r[0], r[1], -r[0], 0}, KJ[9]; /* -[r]x */
+    hs__m3_mul(K, fk->Jl, KJ);
+    for (int d = 0; d < nd; d++) {
+        const hs__dof *q = &m->dofs[d];
+        if (q->kind == HS__DOF_TRANSLATION) J[q->axis * nd + d] = 1.0;
+        else if (q->kind == HS__DOF_ROTATION)
+            for (int c = 0; c < 3; c++) J[c * nd + d] = KJ[3 * c + q->axis];
+    }
+}
+
 void hs__lbs_jac_theta(const hs_model *m, const hs__fk *fk, const double *L, const double *theta,
                        int v, const double *x, double *J) {
     const int nd = m->ndof;
@@ -199,18 +209,10 @@ void hs__lbs_jac_theta(const hs_model *m, const hs__fk *fk, const double *L, con
         bone_transform(fk, L, ji[s], x, S[s]);
         for (int c = 0; c < 3; c++) p[c] += wi[s] * S[s][c];
     }
-    /* global DOFs: translation, then rotation about the wrist */
-    double r[3];
-    hs__v3_sub(p, theta, r);
-    double K[9] = {0, r[2], -r[1], -r[2], 0, r[0], r[1], -r[0], 0}, KJ[9]; /* -[r]x */
-    hs__m3_mul(K, fk->Jl, KJ);
+    global_dof_columns(m, fk, theta, p, J); /* translation, then rotation about the wrist */
     for (int d = 0; d < nd; d++) {
         const hs__dof *q = &m->dofs[d];
-        if (q->kind == HS__DOF_TRANSLATION) {
-            J[q->axis * nd + d] = 1.0;
-        } else if (q->kind == HS__DOF_ROTATION) {
-            for (int c = 0; c < 3; c++) J[c * nd + d] = KJ[3 * c + q->axis];
-        } else {
+        if (q->kind == HS__DOF_JOINT) {
             const double *u = &fk->axis[3 * d], *gj = &fk->g[3 * q->joint];
             for (int s = 0; s < HS_MAX_INFLUENCES; s++) {
                 if (wi[s] == 0.0 || !in_subtree(ji[s], q->joint)) continue;
@@ -228,17 +230,10 @@ void hs__fk_joint_jacobians(const hs_model *m, const hs__fk *fk, const double *t
     const int nd = m->ndof;
     memset(J_theta, 0, sizeof(double) * 3 * (size_t)nd);
     const double *g = &fk->g[3 * j];
-    double r[3];
-    hs__v3_sub(g, theta, r);
-    double K[9] = {0, r[2], -r[1], -r[2], 0, r[0], r[1], -r[0], 0}, KJ[9]; /* -[r]x */
-    hs__m3_mul(K, fk->Jl, KJ);
+    global_dof_columns(m, fk, theta, g, J_theta);
     for (int d = 0; d < nd; d++) {
         const hs__dof *q = &m->dofs[d];
-        if (q->kind == HS__DOF_TRANSLATION) {
-            J_theta[q->axis * nd + d] = 1.0;
-        } else if (q->kind == HS__DOF_ROTATION) {
-            for (int c = 0; c < 3; c++) J_theta[c * nd + d] = KJ[3 * c + q->axis];
-        } else if (q->joint != j && in_subtree(j, q->joint)) { /* a joint's own DOFs do not move it */
+        if (q->kind == HS__DOF_JOINT && q->joint != j && in_subtree(j, q->joint)) { /* a joint's own DOFs do not move it */
             double rel[3], t[3];
             hs__v3_sub(g, &fk->g[3 * q->joint], rel);
             hs__v3_cross(&fk->axis[3 * d], rel, t);

@@ -42,9 +42,7 @@ void hs__fk_compute(const hs_model *m, const double *L, const double *theta, hs_
  * with only an init pose uses to place the hand for segmentation. */
 void hs__fk_compute_skeleton(const hs__dof *dofs, int ndof, const double *frames, const double *L,
                              const double *theta, hs__fk *fk);
-/* The template's rest joint locations (metres) and rest frames, without
- * building its mesh (cheap). */
-void hs__template_skeleton(double *L, double *frames);
+
 /* Skin all vertices of V (3*nv) into P (3*nv). */
 void hs__lbs(const hs_model *m, const hs__fk *fk, const double *V, const double *L, double *P);
 /* Skin one vertex v whose neutral position is x. */

@@ -10,6 +10,7 @@
 #include "preprocess.h"
 #include "scratch.h"
 #include "skeleton.h"
+#include "template_shape.h"
 
 #include <dirent.h>
 #include <errno.h>

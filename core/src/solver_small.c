@@ -187,6 +187,16 @@ typedef struct {
 
 typedef void (*row_fn)(small_ws *w, double r, const prior_row *row, void *ctx);
 
+/* Start a row with the non-zero entries of Jq (ndof values, frame f's pose). */
+static void row_theta(const small_ws *w, int f, const double *Jq, prior_row *row) {
+    row->n = 0;
+    for (int d = 0; d < w->lp->ndof; d++)
+        if (Jq[d] != 0.0) {
+            row->col[row->n] = theta_col(w, f, d);
+            row->val[row->n++] = Jq[d];
+        }
+}
+
 static void for_each_prior_row(small_ws *w, row_fn fn, void *ctx) {
     hs__lp *lp = w->lp;
     const int nd = lp->ndof, K = lp->K;
@@ -196,13 +206,7 @@ static void for_each_prior_row(small_ws *w, row_fn fn, void *ctx) {
             double r[2 * HS__MAX_DOFS];
             hs__lp_pose_residuals(lp, lp->theta + (size_t)f * nd, r, w->Jpose);
             for (int q = 0; q < 2 * nd; q++) { /* the row's non-zero columns, ascending */
-                const double *Jq = w->Jpose + (size_t)q * nd;
-                row.n = 0;
-                for (int d = 0; d < nd; d++)
-                    if (Jq[d] != 0.0) {
-                        row.col[row.n] = theta_col(w, f, d);
-                        row.val[row.n++] = Jq[d];
-                    }
+                row_theta(w, f, w->Jpose + (size_t)q * nd, &row);
                 if (row.n) fn(w, r[q], &row, ctx); /* a row without columns has r = 0 */
             }
         }
@@ -214,13 +218,7 @@ static void for_each_prior_row(small_ws *w, row_fn fn, void *ctx) {
                 continue;
             const int s = lp->frame_subject[f];
             for (int q = 0; q < 3 * HS_NUM_JOINTS; q++) {
-                const double *Jq = w->Jkt + (size_t)q * nd;
-                row.n = 0;
-                for (int d = 0; d < nd; d++)
-                    if (Jq[d] != 0.0) {
-                        row.col[row.n] = theta_col(w, f, d);
-                        row.val[row.n++] = Jq[d];
-                    }
+                row_theta(w, f, w->Jkt + (size_t)q * nd, &row);
                 for (int k = 1; beta_free && k < K; k++) { /* beta columns come after every theta column */
                     const double v = w->Jkb[(size_t)q * (K - 1) + (k - 1)];
                     if (v == 0.0) continue;

@@ -6,6 +6,8 @@
  */
 #include "template_shape.h"
 
+#include "skeleton.h"
+
 #include <string.h>
 
 #define TIP_DEPTH 2.5 /* mm under the fingertip surface */
@@ -348,4 +350,11 @@ void hs__hand_shape_init(hs__hand_shape *s) {
         point_along(J + 3 * jd, dir, lo, J + 3 * jt);
     }
     /* wrist joint: the origin */
+}
+
+void hs__template_skeleton(double *L, double *frames) {
+    hs__hand_shape s;
+    hs__hand_shape_init(&s);
+    for (int i = 0; i < 3 * HS_NUM_JOINTS; i++) L[i] = s.joints[i] * 1e-3;
+    hs__compute_rest_frames(L, frames);
 }

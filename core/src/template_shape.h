@@ -57,6 +57,9 @@ void hs__hand_shape_init(hs__hand_shape *s);
 double hs__hand_shape_eval(const hs__hand_shape *s, const double p[3]);
 /* Value of the palm/forearm part alone (used for the edge-length field). */
 double hs__hand_shape_palm(const hs__hand_shape *s, const double p[3]);
+/* The template's rest joint locations (metres) and rest frames, without
+ * building its mesh (cheap). */
+void hs__template_skeleton(double *L, double *frames);
 /* Forward-difference gradient; returns the value. */
 double hs__hand_shape_grad(const hs__hand_shape *s, const double p[3], double g[3]);
 
