@@ -13,6 +13,7 @@
  * /tmp/hs_bench_fit.
  */
 #include "bench_util.h"
+#include "bench_truth.h"
 #include "handshape.h"
 #include "ik.h"
 #include "model.h"
@@ -50,26 +51,6 @@ static void synth(const char *dir, int subjects, int frames, int first) {
     o.frames_per_subject = frames;
     o.first_subject = first;
     if (hs_synth_dataset(dir, &o, NULL, NULL) != HS_OK) die(dir);
-}
-
-/* The frame's true pose (ground_truth.pose.theta); 0 if absent. */
-static int true_pose(const char *json_path, double *theta, int nd) {
-    json_t *root = json_load_file(json_path, 0, NULL);
-    json_t *t = json_object_get(json_object_get(json_object_get(root, "ground_truth"), "pose"), "theta");
-    int ok = json_is_array(t) && (int)json_array_size(t) == nd;
-    for (int d = 0; ok && d < nd; d++) theta[d] = json_number_value(json_array_get(t, (size_t)d));
-    json_decref(root);
-    return ok;
-}
-
-/* Mean |angle error| over the joint DOFs except twists (unobservable from
- * keypoints of a straight finger), radians; sums into *sum, *count. */
-static void angle_error(const hs_model *m, const double *a, const double *b, double *sum, int *count) {
-    for (int d = 6; d < m->ndof; d++) {
-        if (m->dofs[d].axis == 2) continue;
-        *sum += fabs(a[d] - b[d]);
-        ++*count;
-    }
 }
 
 /* IK from a frame's noisy keypoints with the mean shape (hs_model_fit_keypoints' default sigma). */

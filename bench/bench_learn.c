@@ -16,6 +16,7 @@
  * were chosen on subjects from 3000, a validation set).
  */
 #include "bench_util.h"
+#include "bench_truth.h"
 #include "evaluate.h"
 #include "learn.h"
 
@@ -88,7 +89,7 @@ static void evaluate(const hs_model *model, const hs_model *tmpl, const hs_datas
                 fprintf(stderr, "load: %s\n", hs_last_error());
                 exit(1);
             }
-        hs__run run = {NULL, NULL, bench_now(), 0, 1, 1, g_fit_tol, 0};
+        hs__run run = {NULL, NULL, bench_now(), 0, 1, 1, g_fit_tol, 0, 0};
         hs__fit_result res = {0};
         double t0 = bench_now();
         if (hs__fit_frames(model, &d, &run, g_fit_iters, g_shape_prior, &res) != HS_OK) { fprintf(stderr, "fit: %s\n", hs_last_error()); exit(1); }
@@ -210,9 +211,10 @@ int main(int argc, char **argv) {
         o.iterations = iters;
         o.learn_weights = learnw;
         o.smoothness = smooth;
-        hs__run run = {progress, NULL, bench_now(), 0, 1, 2, 0, 0};
+        hs__run run = {progress, NULL, bench_now(), 0, 1, 2, 0, 0, 0};
         hs_model *model = NULL;
         hs__learn_report rep;
+        memset(&rep, 0, sizeof rep);
         char mpath[700] = "";
         if (models_dir) {
             mkdir(models_dir, 0755);
@@ -237,6 +239,17 @@ int main(int argc, char **argv) {
         if (mth == 2) printf(", training points to model: mean %.3f mm (template %.3f mm)", 1e3 * rep.train_error,
                              1e3 * rep.template_error);
         printf("\n");
+        if (rep.theta) { /* the training frames' final poses against the truth */
+            double sum = 0, gt[HS__MAX_DOFS];
+            int cnt = 0, f = 0;
+            for (int s = 0; s < hs_dataset_num_subjects(dtr); s++)
+                for (int q = 0; q < hs_dataset_num_frames(dtr, s) && f < d.F; q++, f++)
+                    if (true_pose(hs_dataset_frame_path(dtr, s, q), gt, tmpl->ndof))
+                        angle_error(tmpl, rep.theta + (size_t)f * tmpl->ndof, gt, &sum, &cnt);
+            if (cnt) printf("  training poses, mean |joint angle error| against the truth (twists aside): %.2f deg\n",
+                            sum / cnt * 180 / 3.14159265358979);
+            free(rep.theta);
+        }
         if (mpath[0] && hs_model_save(model, mpath) != HS_OK) fprintf(stderr, "%s\n", hs_last_error());
         evaluate(model, tmpl, dte, TS, TF, N, methods[mth]);
         hs_model_destroy(model);

@@ -80,6 +80,9 @@ static hs_status subject_frames(const hs__frames *all, int s, const double *thet
     for (size_t n = 0; n < v->d.N; n++) v->d.frame[n] = all->frame[v->n0 + n] - f0;
     for (int f = 0; f <= v->d.F; f++) v->d.frame_first[f] = all->frame_first[f0 + f] - v->n0;
     memcpy(v->d.theta0, theta + (size_t)f0 * ndof, sizeof(double) * (size_t)v->d.F * ndof);
+    v->d.mirrored = all->mirrored ? all->mirrored + f0 : NULL; /* borrowed */
+    v->d.kp = all->kp ? all->kp + (size_t)f0 * 3 * HS_NUM_JOINTS : NULL;
+    v->d.kp_present = all->kp_present ? all->kp_present + (size_t)f0 * HS_NUM_JOINTS : NULL;
     return HS_OK;
 }
 
@@ -124,6 +127,98 @@ static hs_status pca(int S, size_t D, const double *X, int K, double *basis, dou
         }
     }
     free(G); free(U); free(ev);
+    return HS_OK;
+}
+
+/* Weight of a learned pose prior in fits (cost 1/2 w^2 Mahalanobis^2 next to
+ * data residuals in mm), chosen on a validation set of unseen subjects (not
+ * the test subjects): held-out error 1.53 / 1.55 / 1.58 / 1.61 mm for w = 4 /
+ * 6 / 8 / 10, and higher below 4 and above 12 (docs/learning.md). */
+#ifndef HS__W_POSE_LEARNED
+#define HS__W_POSE_LEARNED 6.0
+#endif
+/* Weight of the sidecar's rough keypoints in fits, per metre: residual
+ * w_kp (g_j - k_j) next to data residuals in mm, i.e. keypoints with an
+ * error of ~1000 / w_kp mm at the data term's scale. Chosen on the
+ * validation subjects (docs/learning.md). */
+#ifndef HS__W_KEYPOINTS
+#define HS__W_KEYPOINTS 300.0
+#endif
+
+/* "Complete each subject": the template at the subject's size (scale, S
+ * values), deformed freely under the Laplacian regularizer together with
+ * its frames' poses and correspondences, from theta / face / ab (in: the
+ * start, out: the result). Writes each subject's shape into X (S x D). */
+static hs_status complete_subjects(const hs_model *tmpl, hs_surface *surf, const hs__tables *t,
+                                   const hs__frames *d, const hs_learn_options *o, const double *scale,
+                                   double *theta, int32_t *face, double *ab, double *X, unsigned pose_free,
+                                   hs__run *run) {
+    const int nv = tmpl->nv, nd = tmpl->ndof, S = d->S;
+    const size_t D = 3 * (size_t)nv + 75, nv3 = 3 * (size_t)nv;
+    hs_status st = HS_OK;
+    for (int s = 0; s < S && st == HS_OK; s++) {
+        subject_view v;
+        st = subject_frames(d, s, theta, nd, &v);
+        hs__lp ls;
+        memset(&ls, 0, sizeof ls);
+        double *Vs = hs__alloc(nv3, sizeof(double), "subject start"), Ls[75];
+        if (!Vs && st == HS_OK) st = HS_ERR_NO_MEMORY;
+        if (st == HS_OK) {
+            for (size_t q = 0; q < nv3; q++) Vs[q] = scale[s] * tmpl->basis_v[q];
+            for (int q = 0; q < 75; q++) Ls[q] = scale[s] * tmpl->basis_l[q];
+            st = hs__lp_setup(&ls, tmpl, surf, t, &v.d, 1, Vs, Ls, tmpl->skin_w, NULL);
+            if (st == HS_OK) ls.cscale[0] = ls.cscale0 = scale[s];
+        }
+        free(Vs);
+        if (st == HS_OK) {
+            ls.robust_scale = o->robust_scale;
+            ls.w_lap *= o->smoothness;
+            memcpy(ls.face, face + v.n0, sizeof(int32_t) * v.d.N);
+            memcpy(ls.ab, ab + 2 * v.n0, sizeof(double) * 2 * v.d.N);
+            char name[64];
+            snprintf(name, sizeof name, "subject fit %d/%d", s + 1, S);
+            st = hs__lp_stage(&ls, pose_free | HS__FREE_CORR | HS__FREE_BASIS | HS__FREE_JOINTS, 2,
+                              o->iterations, name, run);
+        }
+        if (st == HS_OK) {
+            hs__lp_get_basis(&ls, X + (size_t)s * D, X + (size_t)s * D + nv3);
+            memcpy(theta + (size_t)v.f0 * nd, ls.theta, sizeof(double) * (size_t)v.d.F * nd);
+            memcpy(face + v.n0, ls.face, sizeof(int32_t) * v.d.N);
+            memcpy(ab + 2 * v.n0, ls.ab, sizeof(double) * 2 * v.d.N);
+        }
+        hs__lp_free_state(&ls);
+        subject_view_free(&v);
+    }
+    return st;
+}
+
+/* Re-express a jointly learned basis in PCA's form: the PCA of the subjects'
+ * jointly fitted shapes [V(beta_s); L(beta_s)], which lie in its span, so
+ * the span and every training shape stay as they are. Fits put beta ~ N(0,
+ * I) on each mode, but the joint stage leaves the modes' scale to the
+ * balance of basis smoothness against the beta prior (V_k -> c V_k, beta_k
+ * -> beta_k / c explain the data alike) and lets the coefficients correlate:
+ * its subjects' spread came out 1.3-1.6 per mode, so the prior held unseen
+ * hands ~2x too tightly (fits barely notice, the data pin beta: validation
+ * subjects 1.492 -> 1.491 mm). Now the modes are orthogonal, ordered by the
+ * variance they explain, and +-1 is the training spread, as for PCA. X: S x
+ * D scratch; beta (S x K) receives the new coefficients. */
+static hs_status pca_form(int K, int nv, int S, double *V, double *L, double *beta, double *X, double *basis) {
+    const size_t nv3 = 3 * (size_t)nv, D = nv3 + 75;
+    for (int s = 0; s < S; s++) {
+        double *x = X + (size_t)s * D;
+        memset(x, 0, sizeof(double) * D);
+        for (int k = 0; k < K; k++) {
+            const double b = k == 0 ? 1.0 : beta[(size_t)s * K + k];
+            for (size_t q = 0; q < nv3; q++) x[q] += b * V[(size_t)k * nv3 + q];
+            for (int q = 0; q < 75; q++) x[nv3 + q] += b * L[(size_t)k * 75 + q];
+        }
+    }
+    HS_TRY(pca(S, D, X, K, basis, beta));
+    for (int k = 0; k < K; k++) {
+        memcpy(V + (size_t)k * nv3, basis + (size_t)k * D, sizeof(double) * nv3);
+        memcpy(L + (size_t)k * 75, basis + (size_t)k * D + nv3, sizeof(double) * 75);
+    }
     return HS_OK;
 }
 
@@ -186,6 +281,42 @@ static hs_status template_model(const hs_model *tmpl, const char *meta, hs_model
     return st;
 }
 
+/* Re-pose the training frames with the model learned so far (the PCA basis
+ * and the pose prior of the current poses), each subject's frames fitted as
+ * a new user's are: learned pose prior and keypoints. Why: "complete each
+ * subject" frees the shape and the poses together, and a free shape absorbs
+ * pose (a fingertip bent in the rest mesh instead of at its joint), so its
+ * poses stay where the template's generic prior left them: 7.9 deg mean
+ * error against the truth, 16 deg at the distal joints. The pose prior
+ * learned from them is then broad and off-centre, and every shape was
+ * completed under the wrong poses. Re-posed (2 passes, the second under the
+ * first's prior) 4.2 -> 3.8 deg; the subjects are then completed again with
+ * these poses held (a free pose drifts back: 6.7 deg), and PCA'd again.
+ * Validation subjects 3000-3019, PCA: 1.46 -> 1.40 mm; IK 5.2 -> 4.8 deg. */
+static hs_status repose_frames(const hs_model *tmpl, int K, const double *Vb, const double *Lb, const double *beta,
+                               const hs__frames *d, double *theta, hs__run *run) {
+    hs_model *m = NULL;
+    HS_TRY(make_model(tmpl, K, Vb, Lb, tmpl->skin_w, beta, d->S, theta, d->F, NULL, &m));
+    const double tol = run->stage_tolerance; /* the fits set their own */
+    run->nested = 1;
+    hs_status st = HS_OK;
+    for (int s = 0; s < d->S && st == HS_OK; s++) {
+        subject_view v;
+        hs__fit_result res;
+        memset(&res, 0, sizeof res);
+        st = subject_frames(d, s, theta, tmpl->ndof, &v);
+        if (st == HS_OK) st = hs__fit_frames(m, &v.d, run, HS__FIT_ITERATIONS, 1.0, &res);
+        if (st == HS_OK)
+            memcpy(theta + (size_t)v.f0 * tmpl->ndof, res.theta, sizeof(double) * (size_t)v.d.F * tmpl->ndof);
+        hs__fit_result_free(&res);
+        subject_view_free(&v);
+    }
+    run->stage_tolerance = tol;
+    run->nested = 0;
+    hs_model_destroy(m);
+    return st;
+}
+
 hs_status hs__learn_frames(const hs_model *tmpl, const hs__frames *d, const hs_learn_options *opt, hs__run *run,
                            hs_model **out, hs__learn_report *rep) {
     hs_learn_options o;
@@ -200,14 +331,15 @@ hs_status hs__learn_frames(const hs_model *tmpl, const hs__frames *d, const hs_l
     }
     const int K = o.components, nv = tmpl->nv, nd = tmpl->ndof, S = d->S;
     run->threads = o.threads;
-    run->num_stages = 3 + S + (o.method == HS_LEARN_JOINT);
+    run->num_stages = 3 + S + (o.method == HS_LEARN_JOINT) + HS__LEARN_REPOSE_PASSES * 2 * S +
+                      (HS__LEARN_REPOSE_PASSES > 0) * (S + 1);
     run->stage_index = 0;
     hs__tables t;
     HS_TRY(hs__tables_build(tmpl, &t));
     hs_surface *surf = NULL;
     hs__lp lp0;
     memset(&lp0, 0, sizeof lp0);
-    double *X = NULL, *basis = NULL, *beta = NULL, *theta = NULL, *Vb = NULL, *Lb = NULL;
+    double *X = NULL, *basis = NULL, *beta = NULL, *theta = NULL, *Vb = NULL, *Lb = NULL, *scale = NULL;
     int32_t *face = NULL;
     double *ab = NULL;
     const size_t D = 3 * (size_t)nv + 75;
@@ -232,6 +364,11 @@ hs_status hs__learn_frames(const hs_model *tmpl, const hs__frames *d, const hs_l
     }
     lp0.robust_scale = o.robust_scale;
     lp0.w_beta = 1.0; /* a size prior of +-100 %: the data decides */
+    /* the sidecars' keypoints weigh in from the start, as in fits: under the
+     * template's generic pose prior they keep the fingers the surface data
+     * barely pin near where the tracker saw them (training poses 8.5 -> 7.9
+     * deg from the truth, points to the posed template 3.76 -> 2.25 mm) */
+    lp0.w_kp = HS__W_KEYPOINTS;
     if ((st = hs__lp_init_correspondences(&lp0, o.threads)) != HS_OK) goto done;
     if ((st = hs__lp_stage(&lp0, HS__FREE_THETA | HS__FREE_CORR, 1, 8, "pose fit", run)) != HS_OK) goto done;
     if (rep) hs__lp_point_errors(&lp0, &rep->template_error, &rep->template_median, &rep->template_p95);
@@ -243,47 +380,14 @@ hs_status hs__learn_frames(const hs_model *tmpl, const hs__frames *d, const hs_l
     theta = hs__alloc((size_t)d->F * nd, sizeof(double), "poses");
     face = hs__alloc(d->N, sizeof(int32_t), "faces");
     ab = hs__alloc(2 * d->N, sizeof(double), "coordinates");
-    if (!X || !theta || !face || !ab) { st = HS_ERR_NO_MEMORY; goto done; }
+    scale = hs__alloc((size_t)S, sizeof(double), "subject sizes");
+    if (!X || !theta || !face || !ab || !scale) { st = HS_ERR_NO_MEMORY; goto done; }
     memcpy(theta, lp0.theta, sizeof(double) * (size_t)d->F * nd);
     memcpy(face, lp0.face, sizeof(int32_t) * d->N);
     memcpy(ab, lp0.ab, sizeof(double) * 2 * d->N);
-    for (int s = 0; s < S; s++) {
-        subject_view v;
-        st = subject_frames(d, s, lp0.theta, nd, &v);
-        hs__lp ls;
-        memset(&ls, 0, sizeof ls);
-        /* start from the template at the subject's size */
-        double scale = 1.0 + lp0.beta[(size_t)s * 2 + 1];
-        size_t nv3 = 3 * (size_t)nv;
-        double *Vs = hs__alloc(nv3, sizeof(double), "subject start"), Ls[75];
-        if (!Vs && st == HS_OK) st = HS_ERR_NO_MEMORY;
-        if (st == HS_OK) {
-            for (size_t q = 0; q < nv3; q++) Vs[q] = scale * tmpl->basis_v[q];
-            for (int q = 0; q < 75; q++) Ls[q] = scale * tmpl->basis_l[q];
-            st = hs__lp_setup(&ls, tmpl, surf, &t, &v.d, 1, Vs, Ls, tmpl->skin_w, NULL);
-            if (st == HS_OK) ls.cscale[0] = ls.cscale0 = scale;
-        }
-        free(Vs);
-        if (st == HS_OK) {
-            ls.robust_scale = o.robust_scale;
-            ls.w_lap *= o.smoothness;
-            memcpy(ls.face, lp0.face + v.n0, sizeof(int32_t) * v.d.N);
-            memcpy(ls.ab, lp0.ab + 2 * v.n0, sizeof(double) * 2 * v.d.N);
-            char name[64];
-            snprintf(name, sizeof name, "subject fit %d/%d", s + 1, S);
-            st = hs__lp_stage(&ls, HS__FREE_THETA | HS__FREE_CORR | HS__FREE_BASIS | HS__FREE_JOINTS, 2,
-                              o.iterations, name, run);
-        }
-        if (st == HS_OK) {
-            hs__lp_get_basis(&ls, X + (size_t)s * D, X + (size_t)s * D + 3 * (size_t)nv);
-            memcpy(theta + (size_t)v.f0 * nd, ls.theta, sizeof(double) * (size_t)v.d.F * nd);
-            memcpy(face + v.n0, ls.face, sizeof(int32_t) * v.d.N);
-            memcpy(ab + 2 * v.n0, ls.ab, sizeof(double) * 2 * v.d.N);
-        }
-        hs__lp_free_state(&ls);
-        subject_view_free(&v);
-        if (st != HS_OK) goto done;
-    }
+    for (int q = 0; q < S; q++) scale[q] = 1.0 + lp0.beta[(size_t)q * 2 + 1];
+    if ((st = complete_subjects(tmpl, surf, &t, d, &o, scale, theta, face, ab, X, HS__FREE_THETA, run)) != HS_OK)
+        goto done;
 
     /* 3. PCA over subjects */
     basis = hs__alloc((size_t)K * D, sizeof(double), "basis");
@@ -297,6 +401,22 @@ hs_status hs__learn_frames(const hs_model *tmpl, const hs__frames *d, const hs_l
         memcpy(Lb + (size_t)k * 75, basis + (size_t)k * D + 3 * (size_t)nv, sizeof(double) * 75);
     }
     run->stage_index++;
+    /* 3b. re-pose, complete, PCA again (see repose_frames) */
+    for (int pass = 0; pass < HS__LEARN_REPOSE_PASSES; pass++)
+        if ((st = repose_frames(tmpl, K, Vb, Lb, beta, d, theta, run)) != HS_OK) goto done;
+    if (HS__LEARN_REPOSE_PASSES > 0) {
+        if ((st = complete_subjects(tmpl, surf, &t, d, &o, scale, theta, face, ab, X, 0, run)) != HS_OK) goto done;
+        if ((st = pca(S, D, X, K, basis, beta)) != HS_OK) goto done;
+        for (int k = 0; k < K; k++) {
+            memcpy(Vb + (size_t)k * 3 * nv, basis + (size_t)k * D, sizeof(double) * 3 * (size_t)nv);
+            memcpy(Lb + (size_t)k * 75, basis + (size_t)k * D + 3 * (size_t)nv, sizeof(double) * 75);
+        }
+        run->stage_index++;
+    }
+    if (rep) {
+        rep->theta = hs__alloc((size_t)d->F * nd, sizeof(double), "training poses");
+        if (rep->theta) memcpy(rep->theta, theta, sizeof(double) * (size_t)d->F * nd);
+    }
 
     if (o.method == HS_LEARN_PCA) {
         snprintf(meta, sizeof meta, "{\"method\": \"%s\", \"components\": %d, \"subjects\": %d, \"frames\": %d, "
@@ -319,38 +439,41 @@ hs_status hs__learn_frames(const hs_model *tmpl, const hs__frames *d, const hs_l
         memcpy(lp.ab, ab, sizeof(double) * 2 * d->N);
         unsigned fr = HS__FREE_THETA | HS__FREE_BETA | HS__FREE_BASIS | HS__FREE_JOINTS | HS__FREE_CORR;
         if (o.learn_weights) fr |= HS__FREE_WEIGHTS;
-        st = hs__lp_stage(&lp, fr, o.rounds, o.iterations, "joint fit", run);
+        /* poses held by the pose prior learned so far (the re-posed frames'):
+         * with the generic one the free basis absorbs pose again (training
+         * poses 3.9 -> 4.9 deg from the truth; held: 3.9 deg; held-out
+         * fits alike, validation subjects 1.43 / 1.44 mm) */
+        hs_model *pm = NULL;
+        st = make_model(tmpl, K, Vb, Lb, tmpl->skin_w, beta, S, theta, d->F, NULL, &pm);
+        if (st == HS_OK && pm->pose_n == nd - 6) {
+            lp.pose_prior_n = pm->pose_n;
+            lp.pose_prior_mean = pm->pose_mean;
+            lp.pose_prior_whiten = pm->pose_whiten;
+            lp.w_pose_learned = HS__W_POSE_LEARNED;
+        }
+        if (st == HS_OK) st = hs__lp_stage(&lp, fr, o.rounds, o.iterations, "joint fit", run);
         if (st == HS_OK) {
             if (rep) hs__lp_point_errors(&lp, &rep->train_error, &rep->train_median, &rep->train_p95);
+            if (rep && rep->theta) memcpy(rep->theta, lp.theta, sizeof(double) * (size_t)d->F * nd);
             hs__lp_get_basis(&lp, Vb, Lb);
+            st = pca_form(K, nv, S, Vb, Lb, lp.beta, X, basis);
+        }
+        if (st == HS_OK) {
             snprintf(meta, sizeof meta, "{\"method\": \"%s\", \"components\": %d, \"subjects\": %d, \"frames\": %d, "
                      "\"points\": %zu, \"seconds\": %.1f}", mname, K, S, d->F, d->N, hs__now() - run->t0);
             st = make_model(tmpl, K, Vb, Lb, lp.W, lp.beta, S, lp.theta, d->F, meta, out);
         }
         hs__lp_free_state(&lp);
+        hs_model_destroy(pm);
     }
 done:
     hs__lp_free_state(&lp0);
     hs_surface_destroy(surf);
     hs__tables_free(&t);
-    free(X); free(basis); free(beta); free(theta); free(face); free(ab); free(Vb); free(Lb);
+    free(X); free(basis); free(beta); free(theta); free(face); free(ab); free(Vb); free(Lb); free(scale);
     return st;
 }
 
-/* Weight of a learned pose prior in fits (cost 1/2 w^2 Mahalanobis^2 next to
- * data residuals in mm), chosen on a validation set of unseen subjects (not
- * the test subjects): held-out error 1.53 / 1.55 / 1.58 / 1.61 mm for w = 4 /
- * 6 / 8 / 10, and higher below 4 and above 12 (docs/learning.md). */
-#ifndef HS__W_POSE_LEARNED
-#define HS__W_POSE_LEARNED 6.0
-#endif
-/* Weight of the sidecar's rough keypoints in fits, per metre: residual
- * w_kp (g_j - k_j) next to data residuals in mm, i.e. keypoints with an
- * error of ~1000 / w_kp mm at the data term's scale. Chosen on the
- * validation subjects (docs/learning.md). */
-#ifndef HS__W_KEYPOINTS
-#define HS__W_KEYPOINTS 300.0
-#endif
 /* A fit's stage ends early when a round lowers the cost by less than this
  * fraction: on 40 fresh subjects (5000-5039) the same error (1.55 mm) with
  * 24 instead of 28 solver iterations; 1e-3 gave 1.56 mm. */
@@ -398,8 +521,10 @@ hs_status hs__fit_frames(const hs_model *model, const hs__frames *d, hs__run *ru
         lp.w_kp = HS__W_KEYPOINTS;
         lp.reanchor_iters = HS__FIT_REANCHOR_ITERS;
         run->stage_tolerance = HS__FIT_STAGE_TOLERANCE;
-        run->num_stages = 2;
-        run->stage_index = 0;
+        if (!run->nested) {
+            run->num_stages = 2;
+            run->stage_index = 0;
+        }
         lp.init_density = 1;
         hs__lp_enable_stencil_memo(&lp, (size_t)64 << 20); /* an optimization: without it, the same result */
         st = hs__lp_init_correspondences(&lp, run->threads);
@@ -452,7 +577,7 @@ hs_status hs_learn(const hs_dataset *ds, const hs_learn_options *opt, hs_progres
     HS_TRY(check_options(&o, fn));
     hs_model *tmpl = NULL;
     HS_TRY(hs_model_create_template(&tmpl));
-    hs__run run = {progress, user, hs__now(), 0, 1, o.threads, 0, 0};
+    hs__run run = {progress, user, hs__now(), 0, 1, o.threads, 0, 0, 0};
     hs__frames d;
     hs_status st = hs__frames_load_dataset(ds, tmpl, o.max_points, progress, user, run.t0, &d);
     if (st == HS_OK) {

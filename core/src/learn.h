@@ -14,7 +14,11 @@ extern "C" {
 typedef struct hs__learn_report {
     double template_error, template_median, template_p95; /* training points to the posed template */
     double train_error, train_median, train_p95;          /* training points to the learned model */
+    double *theta; /* F * ndof: the training frames' final poses (malloc'd; the caller frees), or NULL */
 } hs__learn_report;
+
+/* Re-posing passes after the first PCA (repose_frames in learn.c). */
+#define HS__LEARN_REPOSE_PASSES 2
 
 hs_status hs__learn_frames(const hs_model *tmpl, const hs__frames *d, const hs_learn_options *opt, hs__run *run,
                            hs_model **out, hs__learn_report *rep);

@@ -26,6 +26,9 @@ typedef struct hs__run {
     /* a stage stops when a round lowers the cost by less than this fraction
      * of it (0: every round runs) */
     double stage_tolerance;
+    /* a fit inside learning (re-posing): hs__fit_frames keeps the caller's
+     * stage numbering and leaves stage_tolerance as it found it */
+    int nested;
 } hs__run;
 
 /* Set up lp over frames d for a model with K components whose basis is

@@ -198,7 +198,7 @@ static void test_fit_template_frames(void) {
     CHECK_OK(hs_surface_create(m, &surf));
     hs__frames d;
     make_frames(m, surf, 1, 2, 300, 0.0, 17, &d);
-    hs__run run = {NULL, NULL, hs__now(), 0, 1, 2, 0, 0};
+    hs__run run = {NULL, NULL, hs__now(), 0, 1, 2, 0, 0, 0};
     hs__fit_result res = {0};
     CHECK_OK(hs__fit_frames(m, &d, &run, 10, 1.0, &res));
     fprintf(stderr, "  fit of 2 frames on the template: point error mean %.3f mm, 95th %.3f mm (%.2f s)\n",
@@ -227,7 +227,7 @@ static double true_surface_error(const hs_model *model, const hs_model *tmpl, co
         CHECK_OK(hs__frames_alloc(&d, 1, model->ndof));
         d.S = 1;
         CHECK_OK(hs__frames_add_file(&d, tmpl, hs_dataset_frame_path(ds, s, 0), 0, 300));
-        hs__run run = {NULL, NULL, hs__now(), 0, 1, 2, 0, 0};
+        hs__run run = {NULL, NULL, hs__now(), 0, 1, 2, 0, 0, 0};
         hs__fit_result res = {0};
         CHECK_OK(hs__fit_frames(model, &d, &run, 8, 1.0, &res));
         hs__cloud gt;
@@ -282,10 +282,11 @@ static void test_learn_end_to_end(void) {
     lo.components = 3;
     lo.rounds = 2;
     lo.iterations = 6;
-    hs__run run = {NULL, NULL, hs__now(), 0, 1, 2, 0, 0};
+    hs__run run = {NULL, NULL, hs__now(), 0, 1, 2, 0, 0, 0};
     hs_model *learned = NULL, *base = NULL;
     hs__learn_report rep;
     CHECK_OK(hs__learn_frames(tmpl, &d, &lo, &run, &learned, &rep));
+    free(rep.theta);
     lo.method = HS_LEARN_TEMPLATE;
     CHECK_OK(hs__learn_frames(tmpl, &d, &lo, &run, &base, NULL));
     if (learned && base) {
@@ -312,6 +313,23 @@ static void test_learn_end_to_end(void) {
             }
             CHECKF(mean_sd > 0.035 && mean_sd < 0.8, "prior standard deviation %.3f rad on average", mean_sd);
         }
+        /* the joint stage's modes in PCA's form: the training subjects' beta
+         * have unit spread per mode, the largest mode first */
+        double sig[3] = {0};
+        CHECK_OK(hs_model_get_beta_sigma(learned, sig, 3));
+        CHECKF(sig[0] == 0 && fabs(sig[1] - 1) < 1e-9 && fabs(sig[2] - 1) < 1e-9, "beta sigma %g %g %g", sig[0],
+               sig[1], sig[2]);
+        const size_t nv3 = 3 * (size_t)learned->nv;
+        double n1s = 0, n2s = 0;
+        for (size_t q = 0; q < nv3; q++) {
+            n1s += learned->basis_v[nv3 + q] * learned->basis_v[nv3 + q];
+            n2s += learned->basis_v[2 * nv3 + q] * learned->basis_v[2 * nv3 + q];
+        }
+        for (int q = 0; q < 75; q++) {
+            n1s += learned->basis_l[75 + q] * learned->basis_l[75 + q];
+            n2s += learned->basis_l[150 + q] * learned->basis_l[150 + q];
+        }
+        CHECKF(n1s >= n2s, "mode 1 (%.3g) is smaller than mode 2 (%.3g)", sqrt(n1s), sqrt(n2s));
         /* save -> load -> save is byte-identical */
         size_t n1 = 0, n2 = 0;
         hs_model_save_memory(learned, NULL, 0, &n1);
