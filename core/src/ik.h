@@ -21,8 +21,10 @@ typedef struct hs__ik_result {
  * ~10 mm noise; with a model's learned pose prior, 20 mm (the noise plus the
  * mismatch of the model's mean skeleton with the user's, which the prior
  * can absorb): on the validation subjects (3000-3019, 10 mm keypoints) the
- * IK's mean angle error under the learned prior is 5.7 / 5.1 / 5.0 / 5.1 /
- * 5.4 deg for 10 / 15 / 20 / 25 / 30 mm, while under the generic mid-range
+ * IK's mean angle error under the learned prior is 5.06 / 4.91 / 4.87 /
+ * 5.00 / 5.28 deg for 12 / 15 / 20 / 25 / 30 mm (the re-posed training's
+ * joint model; 5.7 / 5.1 / 5.0 / 5.1 / 5.4 for 10 / 15 / 20 / 25 / 30 mm
+ * with the earlier one's), while under the generic mid-range
  * prior (the template, learning's start) a larger value only pulls towards
  * mid-range (held-out error of the fits after learning: 1.50 -> 1.70 mm). */
 #define HS__IK_SIGMA_GENERIC 0.010

@@ -529,10 +529,13 @@ hs_status hs__fit_frames(const hs_model *model, const hs__frames *d, hs__run *ru
         hs__lp_enable_stencil_memo(&lp, (size_t)64 << 20); /* an optimization: without it, the same result */
         st = hs__lp_init_correspondences(&lp, run->threads);
     }
-    if (st == HS_OK) st = hs__lp_stage(&lp, HS__FREE_THETA | HS__FREE_CORR, HS__FIT_POSE_ROUNDS, iterations, "pose fit", run);
+    /* (inside learning, the stages say they are its re-posing) */
+    const char *pose_name = run->nested ? "re-posing: pose fit" : "pose fit";
+    const char *shape_name = run->nested ? "re-posing: shape fit" : "shape fit";
+    if (st == HS_OK) st = hs__lp_stage(&lp, HS__FREE_THETA | HS__FREE_CORR, HS__FIT_POSE_ROUNDS, iterations, pose_name, run);
     if (st == HS_OK && K > 1)
         st = hs__lp_stage(&lp, HS__FREE_THETA | HS__FREE_BETA | HS__FREE_CORR, HS__FIT_SHAPE_ROUNDS, iterations,
-                          "shape fit", run);
+                          shape_name, run);
     if (st == HS_OK && res) {
         hs__lp_point_errors(&lp, &res->mean, &res->median, &res->p95);
         res->beta = hs__alloc((size_t)d->S * K, sizeof(double), "fitted beta");
