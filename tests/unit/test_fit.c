@@ -26,12 +26,8 @@ static char root[256];
 static void make_data(const char *name, int left) {
     char dir[512];
     snprintf(dir, sizeof dir, "%s/%s", root, name);
-    hs_synth_options o;
-    memset(&o, 0, sizeof o);
-    o.size = sizeof o;
+    hs_synth_options o = tu_synth_options(1, 2);
     o.seed = 11;
-    o.subjects = 1;
-    o.frames_per_subject = 2;
     o.first_subject = 2000;
     o.left_fraction_percent = left ? 100 : 0;
     CHECK_OK(hs_synth_dataset(dir, &o, NULL, NULL));

@@ -256,12 +256,8 @@ static void test_learn_end_to_end(void) {
     char train[300], test[300];
     snprintf(train, sizeof train, "%s/train", tmp_root);
     snprintf(test, sizeof test, "%s/test", tmp_root);
-    hs_synth_options o;
-    memset(&o, 0, sizeof o);
-    o.size = sizeof o;
+    hs_synth_options o = tu_synth_options(8, 2);
     o.seed = 5;
-    o.subjects = 8;
-    o.frames_per_subject = 2;
     o.clean = 1;
     o.full_visibility = 1;
     o.full_points = 3000;
@@ -358,11 +354,7 @@ static void test_learn_arguments(void) {
     if (!mkdtemp(dir)) { CHECK(0); return; }
     char one[300];
     snprintf(one, sizeof one, "%s/one", dir);
-    hs_synth_options so;
-    memset(&so, 0, sizeof so);
-    so.size = sizeof so;
-    so.subjects = 1;
-    so.frames_per_subject = 1;
+    hs_synth_options so = tu_synth_options(1, 1);
     CHECK_OK(hs_synth_dataset(one, &so, NULL, NULL));
     hs_dataset *ds = NULL;
     CHECK_OK(hs_dataset_open(one, &ds));

@@ -848,11 +848,7 @@ static void test_pose_only_segmentation(void) {
     for (int left = 0; left < 2; left++) {
         char folder[600], jp[700], out[700];
         snprintf(folder, sizeof folder, "%s/pose_only_%d", g_dir, left);
-        hs_synth_options so;
-        memset(&so, 0, sizeof so);
-        so.size = sizeof so;
-        so.subjects = 1;
-        so.frames_per_subject = 1;
+        hs_synth_options so = tu_synth_options(1, 1);
         so.left_fraction_percent = left ? 100 : 0;
         CHECK_OK(hs_synth_dataset(folder, &so, NULL, NULL));
         snprintf(jp, sizeof jp, "%s/subject_000/frame_00.json", folder);
@@ -1212,11 +1208,7 @@ static void test_subsample_matches_reference(void) {
 static void test_synth_frame_matches_reference(void) {
     char folder[600];
     snprintf(folder, sizeof folder, "%s/synth_ref", g_dir);
-    hs_synth_options so;
-    memset(&so, 0, sizeof so);
-    so.size = sizeof so;
-    so.subjects = 1;
-    so.frames_per_subject = 2;
+    hs_synth_options so = tu_synth_options(1, 2);
     CHECK_OK(hs_synth_dataset(folder, &so, NULL, NULL));
     for (int fi = 0; fi < 2; fi++) {
         char jp[700], pp[700];

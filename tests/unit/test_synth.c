@@ -27,15 +27,6 @@ static const char *tmpdir(const char *name) {
     return b;
 }
 
-static hs_synth_options opts(int subjects, int frames) {
-    hs_synth_options o;
-    memset(&o, 0, sizeof o);
-    o.size = sizeof o;
-    o.subjects = subjects;
-    o.frames_per_subject = frames;
-    return o;
-}
-
 static unsigned char *slurp(const char *path, size_t *n) {
     FILE *f = fopen(path, "rb");
     if (!f) return NULL;
@@ -201,28 +192,28 @@ static stats round_trip(const char *folder, const hs_scan_options *so) {
 /* ---- tests ---------------------------------------------------------------------- */
 
 static void test_bad_options(void) {
-    hs_synth_options o = opts(-1, 1);
+    hs_synth_options o = tu_synth_options(-1, 1);
     CHECK_ERR(hs_synth_dataset(tmpdir("bad"), &o, NULL, NULL), HS_ERR_OUT_OF_RANGE);
-    o = opts(10001, 1);
+    o = tu_synth_options(10001, 1);
     CHECK_ERR(hs_synth_dataset(tmpdir("bad"), &o, NULL, NULL), HS_ERR_OUT_OF_RANGE);
-    o = opts(1, 1001);
+    o = tu_synth_options(1, 1001);
     CHECK_ERR(hs_synth_dataset(tmpdir("bad"), &o, NULL, NULL), HS_ERR_OUT_OF_RANGE);
-    o = opts(1, 1); o.width = -1;
+    o = tu_synth_options(1, 1); o.width = -1;
     CHECK_ERR(hs_synth_dataset(tmpdir("bad"), &o, NULL, NULL), HS_ERR_OUT_OF_RANGE);
-    o = opts(1, 1); o.height = 9000;
+    o = tu_synth_options(1, 1); o.height = 9000;
     CHECK_ERR(hs_synth_dataset(tmpdir("bad"), &o, NULL, NULL), HS_ERR_OUT_OF_RANGE);
-    o = opts(1, 1); o.fx = -475;
+    o = tu_synth_options(1, 1); o.fx = -475;
     CHECK_ERR(hs_synth_dataset(tmpdir("bad"), &o, NULL, NULL), HS_ERR_OUT_OF_RANGE);
     CHECK(strstr(hs_last_error(), "fx") != NULL);
-    o = opts(1, 1); o.fy = NAN;
+    o = tu_synth_options(1, 1); o.fy = NAN;
     CHECK_ERR(hs_synth_dataset(tmpdir("bad"), &o, NULL, NULL), HS_ERR_OUT_OF_RANGE);
-    o = opts(1, 1); o.depth_noise = -1;
+    o = tu_synth_options(1, 1); o.depth_noise = -1;
     CHECK_ERR(hs_synth_dataset(tmpdir("bad"), &o, NULL, NULL), HS_ERR_OUT_OF_RANGE);
-    o = opts(1, 1); o.left_fraction_percent = 101;
+    o = tu_synth_options(1, 1); o.left_fraction_percent = 101;
     CHECK_ERR(hs_synth_dataset(tmpdir("bad"), &o, NULL, NULL), HS_ERR_OUT_OF_RANGE);
-    o = opts(1, 1); o.size = 4;
+    o = tu_synth_options(1, 1); o.size = 4;
     CHECK_ERR(hs_synth_dataset(tmpdir("bad"), &o, NULL, NULL), HS_ERR_INVALID_ARGUMENT);
-    o = opts(1, 1);
+    o = tu_synth_options(1, 1);
     CHECK_ERR(hs_synth_dataset(NULL, &o, NULL, NULL), HS_ERR_INVALID_ARGUMENT);
     CHECK_ERR(hs_synth_dataset("", &o, NULL, NULL), HS_ERR_INVALID_ARGUMENT);
     /* unwritable: the parent is a regular file */
@@ -245,7 +236,7 @@ static int same_file(const char *a, const char *b) {
 }
 
 static void test_determinism(void) {
-    hs_synth_options o = opts(2, 2);
+    hs_synth_options o = tu_synth_options(2, 2);
     o.left_fraction_percent = 50;
     CHECK_OK(hs_synth_dataset(tmpdir("det1"), &o, NULL, NULL));
     CHECK_OK(hs_synth_dataset(tmpdir("det2"), &o, NULL, NULL));
@@ -268,7 +259,7 @@ static void test_determinism(void) {
 }
 
 static void test_round_trip_clean(void) {
-    hs_synth_options o = opts(2, 2);
+    hs_synth_options o = tu_synth_options(2, 2);
     o.clean = 1; o.no_forearm = 1; o.no_wall = 1;
     o.left_fraction_percent = 50;
     CHECK_OK(hs_synth_dataset(tmpdir("clean"), &o, NULL, NULL));
@@ -286,7 +277,7 @@ static void test_round_trip_clean(void) {
 }
 
 static void test_round_trip_noisy(void) {
-    hs_synth_options o = opts(2, 2);
+    hs_synth_options o = tu_synth_options(2, 2);
     o.no_forearm = 1;
     CHECK_OK(hs_synth_dataset(tmpdir("noisy"), &o, NULL, NULL));
     hs_scan_options def = {sizeof def, 0, 0, 0, 0, 0, 0};
@@ -309,7 +300,7 @@ static void test_round_trip_noisy(void) {
     /* with the forearm and the wall: the wall fills the image, and the
      * forearm points the preprocessing keeps (near the wrist) lie off the
      * hand's true surface */
-    o = opts(1, 2);
+    o = tu_synth_options(1, 2);
     CHECK_OK(hs_synth_dataset(tmpdir("arm"), &o, NULL, NULL));
     stats s3 = round_trip(tmpdir("arm"), &def);
     hs_scan *sc = NULL;
@@ -327,7 +318,7 @@ static void test_round_trip_noisy(void) {
 }
 
 static void test_full_visibility(void) {
-    hs_synth_options o = opts(1, 2);
+    hs_synth_options o = tu_synth_options(1, 2);
     o.full_visibility = 1; o.clean = 1; o.full_points = 3000;
     CHECK_OK(hs_synth_dataset(tmpdir("full"), &o, NULL, NULL));
     hs_scan_options so = {sizeof so, 0, 0, 0, 0, 0, 1};
@@ -407,7 +398,7 @@ static void get_joints(json_t *o, double *xyz) {
 }
 
 static void test_keypoints(void) {
-    hs_synth_options o = opts(3, 3);
+    hs_synth_options o = tu_synth_options(3, 3);
     o.left_fraction_percent = 50;
     o.first_subject = 100;
     CHECK_OK(hs_synth_dataset(tmpdir("kp"), &o, NULL, NULL));
@@ -482,7 +473,7 @@ static int cancel_cb(void *user, const hs_progress *p) {
 }
 
 static void test_cancel(void) {
-    hs_synth_options o = opts(2, 3);
+    hs_synth_options o = tu_synth_options(2, 3);
     cancel_state c = {0, 4};
     CHECK_ERR(hs_synth_dataset(tmpdir("cancel"), &o, cancel_cb, &c), HS_ERR_CANCELLED);
     CHECK(c.calls == 5);
@@ -507,7 +498,7 @@ static void test_cancel(void) {
     CHECKF(json == 4 && png == 4 && ply == 4 && tmp == 0, "json %d png %d true ply %d tmp %d", json, png, ply, tmp);
     /* and a completed run reports the end */
     cancel_state c2 = {0, 1000};
-    o = opts(1, 2);
+    o = tu_synth_options(1, 2);
     CHECK_OK(hs_synth_dataset(tmpdir("progress"), &o, cancel_cb, &c2));
     CHECK(c2.calls == 3);
 }

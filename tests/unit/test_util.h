@@ -81,6 +81,18 @@ static inline double tu_uniform(tu_rng *r) {
     return (double)(r->s >> 11) * (1.0 / 9007199254740992.0);
 }
 
+/* Options for a synthetic dataset of `subjects` x `frames` per subject, the
+ * generator's defaults otherwise (set more fields before hs_synth_dataset). */
+#include "handshape.h"
+static inline hs_synth_options tu_synth_options(int subjects, int frames) {
+    hs_synth_options o;
+    memset(&o, 0, sizeof o);
+    o.size = sizeof o;
+    o.subjects = subjects;
+    o.frames_per_subject = frames;
+    return o;
+}
+
 /* Remove a file or a folder tree (test temp folders). POSIX. */
 #include <dirent.h>
 #include <unistd.h>
