@@ -145,6 +145,20 @@ static hs_status pca(int S, size_t D, const double *X, int K, double *basis, dou
 #define HS__W_KEYPOINTS 300.0
 #endif
 
+/* PCA of the subjects' shapes X (S x D, D = 3 nv + 75) into the model
+ * layout: V (K x 3nv) and L (K x 75) from the PCA basis (K x D scratch),
+ * and each subject's beta (S x K). */
+static hs_status pca_basis(int S, int nv, const double *X, int K, double *basis, double *beta, double *V,
+                           double *L) {
+    const size_t nv3 = 3 * (size_t)nv, D = nv3 + 75;
+    HS_TRY(pca(S, D, X, K, basis, beta));
+    for (int k = 0; k < K; k++) {
+        memcpy(V + (size_t)k * nv3, basis + (size_t)k * D, sizeof(double) * nv3);
+        memcpy(L + (size_t)k * 75, basis + (size_t)k * D + nv3, sizeof(double) * 75);
+    }
+    return HS_OK;
+}
+
 /* "Complete each subject": the template at the subject's size (scale, S
  * values), deformed freely under the Laplacian regularizer together with
  * its frames' poses and correspondences, from theta / face / ab (in: the
@@ -214,12 +228,7 @@ static hs_status pca_form(int K, int nv, int S, double *V, double *L, double *be
             for (int q = 0; q < 75; q++) x[nv3 + q] += b * L[(size_t)k * 75 + q];
         }
     }
-    HS_TRY(pca(S, D, X, K, basis, beta));
-    for (int k = 0; k < K; k++) {
-        memcpy(V + (size_t)k * nv3, basis + (size_t)k * D, sizeof(double) * nv3);
-        memcpy(L + (size_t)k * 75, basis + (size_t)k * D + nv3, sizeof(double) * 75);
-    }
-    return HS_OK;
+    return pca_basis(S, nv, X, K, basis, beta, V, L);
 }
 
 /* Build the output model from a problem's unknowns. */
@@ -297,7 +306,6 @@ static hs_status repose_frames(const hs_model *tmpl, int K, const double *Vb, co
                                const hs__frames *d, double *theta, hs__run *run) {
     hs_model *m = NULL;
     HS_TRY(make_model(tmpl, K, Vb, Lb, tmpl->skin_w, beta, d->S, theta, d->F, NULL, &m));
-    const double tol = run->stage_tolerance; /* the fits set their own */
     run->nested = 1;
     hs_status st = HS_OK;
     for (int s = 0; s < d->S && st == HS_OK; s++) {
@@ -311,7 +319,6 @@ static hs_status repose_frames(const hs_model *tmpl, int K, const double *Vb, co
         hs__fit_result_free(&res);
         subject_view_free(&v);
     }
-    run->stage_tolerance = tol;
     run->nested = 0;
     hs_model_destroy(m);
     return st;
@@ -395,22 +402,14 @@ hs_status hs__learn_frames(const hs_model *tmpl, const hs__frames *d, const hs_l
     Vb = hs__alloc((size_t)K * 3 * nv, sizeof(double), "vertex basis");
     Lb = hs__alloc((size_t)K * 75, sizeof(double), "joint basis");
     if (!basis || !beta || !Vb || !Lb) { st = HS_ERR_NO_MEMORY; goto done; }
-    if ((st = pca(S, D, X, K, basis, beta)) != HS_OK) goto done;
-    for (int k = 0; k < K; k++) {
-        memcpy(Vb + (size_t)k * 3 * nv, basis + (size_t)k * D, sizeof(double) * 3 * (size_t)nv);
-        memcpy(Lb + (size_t)k * 75, basis + (size_t)k * D + 3 * (size_t)nv, sizeof(double) * 75);
-    }
+    if ((st = pca_basis(S, nv, X, K, basis, beta, Vb, Lb)) != HS_OK) goto done;
     run->stage_index++;
     /* 3b. re-pose, complete, PCA again (see repose_frames) */
     for (int pass = 0; pass < HS__LEARN_REPOSE_PASSES; pass++)
         if ((st = repose_frames(tmpl, K, Vb, Lb, beta, d, theta, run)) != HS_OK) goto done;
     if (HS__LEARN_REPOSE_PASSES > 0) {
         if ((st = complete_subjects(tmpl, surf, &t, d, &o, scale, theta, face, ab, X, 0, run)) != HS_OK) goto done;
-        if ((st = pca(S, D, X, K, basis, beta)) != HS_OK) goto done;
-        for (int k = 0; k < K; k++) {
-            memcpy(Vb + (size_t)k * 3 * nv, basis + (size_t)k * D, sizeof(double) * 3 * (size_t)nv);
-            memcpy(Lb + (size_t)k * 75, basis + (size_t)k * D + 3 * (size_t)nv, sizeof(double) * 75);
-        }
+        if ((st = pca_basis(S, nv, X, K, basis, beta, Vb, Lb)) != HS_OK) goto done;
         run->stage_index++;
     }
     if (rep) {
@@ -474,15 +473,15 @@ done:
     return st;
 }
 
-/* A fit's stage ends early when a round lowers the cost by less than this
- * fraction: on 40 fresh subjects (5000-5039) the same error (1.55 mm) with
- * 24 instead of 28 solver iterations; 1e-3 gave 1.56 mm. */
 /* Newton iterations per closest-point walk at a fit's re-anchorings: the
  * steps walk the correspondences too, so 2 suffice (40 fresh subjects: 1.55
  * mm with 2 or 4; instructions per fit 1.77 G -> 1.50 G, callgrind). */
 #ifndef HS__FIT_REANCHOR_ITERS
 #define HS__FIT_REANCHOR_ITERS 2
 #endif
+/* A fit's stage ends early when a round lowers the cost by less than this
+ * fraction: on 40 fresh subjects (5000-5039) the same error (1.55 mm) with
+ * 24 instead of 28 solver iterations; 1e-3 gave 1.56 mm. */
 #ifndef HS__FIT_STAGE_TOLERANCE
 #define HS__FIT_STAGE_TOLERANCE 3e-4
 #endif
@@ -496,6 +495,7 @@ done:
 hs_status hs__fit_frames(const hs_model *model, const hs__frames *d, hs__run *run, int iterations,
                          double shape_prior, hs__fit_result *res) {
     const int K = model->K, nd = model->ndof;
+    const double tol0 = run->stage_tolerance; /* the fit's own below, the caller's after */
     hs__tables t;
     HS_TRY(hs__tables_build(model, &t));
     hs_surface *surf = NULL;
@@ -559,6 +559,7 @@ hs_status hs__fit_frames(const hs_model *model, const hs__frames *d, hs__run *ru
     else hs_surface_destroy(surf);
     hs__tables_free(&t);
     free(beta0);
+    run->stage_tolerance = tol0;
     return st;
 }
 

@@ -27,7 +27,7 @@ typedef struct hs__run {
      * of it (0: every round runs) */
     double stage_tolerance;
     /* a fit inside learning (re-posing): hs__fit_frames keeps the caller's
-     * stage numbering and leaves stage_tolerance as it found it */
+     * stage numbering (it always restores stage_tolerance) */
     int nested;
 } hs__run;
 
