@@ -252,12 +252,12 @@ static void bench_synth(void) {
         else free(img);
     }
     /* what the writer's choices cost at decode time (frame 0) */
-    reencode(dir, first, fw, fh, "zlib 3, default filters (as written)", 3, 0);
+    reencode(dir, first, fw, fh, "zlib 3, filter Up only (as written)", 3, PNG_FILTER_UP);
+    reencode(dir, first, fw, fh, "zlib 3, default (adaptive) filters", 3, 0);
     reencode(dir, first, fw, fh, "zlib 1, default filters", 1, 0);
     reencode(dir, first, fw, fh, "zlib 1, filter Up only", 1, PNG_FILTER_UP);
     reencode(dir, first, fw, fh, "zlib 1, filter Sub only", 1, PNG_FILTER_SUB);
     reencode(dir, first, fw, fh, "zlib 1, no filter", 1, PNG_FILTER_NONE);
-    reencode(dir, first, fw, fh, "zlib 3, filter Up only", 3, PNG_FILTER_UP);
     reencode(dir, first, fw, fh, "zlib 6, default filters", 6, 0);
     reencode(dir, first, fw, fh, "zlib 0 (stored), no filter", 0, PNG_FILTER_NONE);
     free(first);

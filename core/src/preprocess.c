@@ -225,9 +225,10 @@ static void bbox(const double *P, size_t n, double *mn, double *mx) {
 /* Occupied voxels at cell size h (SIZE_MAX: out of memory); with rep/repd
  * (room for rep_cap cells), the point nearest each occupied cell's centre
  * (rep[cell], cells numbered in order of first occurrence; cells past
- * rep_cap are counted, not recorded). */
-static size_t voxel_pass(const double *P, size_t n, const double *mn, double h, vhash *H, size_t *rep,
-                         double *repd, size_t rep_cap) {
+ * rep_cap are counted, not recorded). mn and mx are the points' bounding
+ * box. */
+static inline size_t voxel_pass_body(const double *P, size_t n, const double *mn, double h, vhash *H,
+                                     size_t *rep, double *repd, size_t rep_cap, const int clamp) {
     vhash_clear(H);
     double inv = 1.0 / h;
     size_t occ = 0;
@@ -237,7 +238,12 @@ static size_t voxel_pass(const double *P, size_t n, const double *mn, double h, 
     size_t s = 0;
     for (size_t i = 0; i < n; i++) {
         uint32_t c[3];
-        uint64_t key = voxel_key(&P[3 * i], mn, inv, c);
+        uint64_t key;
+        if (clamp) key = voxel_key(&P[3 * i], mn, inv, c);
+        else {
+            for (int k = 0; k < 3; k++) c[k] = (uint32_t)((P[3 * i + k] - mn[k]) * inv);
+            key = (uint64_t)c[0] | (uint64_t)c[1] << 21 | (uint64_t)c[2] << 42;
+        }
         int fresh = 0;
         if (key != last_key) {
             s = vhash_slot(H, key, &fresh);
@@ -258,6 +264,19 @@ static size_t voxel_pass(const double *P, size_t n, const double *mn, double h, 
     }
     return occ;
 }
+static size_t voxel_pass(const double *P, size_t n, const double *mn, const double *mx, double h,
+                         vhash *H, size_t *rep, double *repd, size_t rep_cap) {
+    /* Every point lies in [mn, mx], so (p - mn) / h is >= 0; when the far
+     * corner's is below KEY_MAX too, voxel_key's clamps never act and the
+     * cell index is a plain conversion (the same value, a third of the
+     * work). */
+    const double inv = 1.0 / h;
+    int clamp = 0;
+    for (int k = 0; k < 3; k++)
+        if (!((mx[k] - mn[k]) * inv < KEY_MAX)) clamp = 1;
+    return clamp ? voxel_pass_body(P, n, mn, h, H, rep, repd, rep_cap, 1)
+                 : voxel_pass_body(P, n, mn, h, H, rep, repd, rep_cap, 0);
+}
 
 /* Farthest-point sampling of the occ points P[rep[i]] down to m < occ: seeded
  * at the point nearest their centroid, then repeatedly the point farthest
@@ -269,35 +288,40 @@ static size_t voxel_pass(const double *P, size_t n, const double *mn, double h, 
  * most q's (q is the farthest), so only the grid cells within that radius
  * (slightly enlarged, so that rounding never hides a point that the full
  * loop would update) are visited; a tournament tree over the distances
- * gives the argmax with the same tie rule. */
+ * gives the argmax with the same tie rule. The points are stored in cell order (a row of cells is one contiguous run,
+ * visited without indirection); ties compare their input index. */
 static hs_status fps(const double *P, const size_t *rep, size_t occ, double h, size_t m, size_t *sel) {
     size_t L = 1;
     while (L < occ) L <<= 1;
     double *Q = hs__alloc(occ, 3 * sizeof(double), "subsample");
     double *dist = hs__alloc(L, sizeof(double), "subsample");
     uint32_t *tree = hs__alloc(2 * L, sizeof(uint32_t), "subsample");
-    uint32_t *cidx = hs__alloc(occ, sizeof(uint32_t), "subsample");
+    uint32_t *orig = hs__alloc(L, sizeof(uint32_t), "subsample"); /* position -> input index */
     uint32_t *cstart = NULL, *pcell = hs__alloc(occ, sizeof(uint32_t), "subsample");
     hs_status st = HS_OK;
-    if (!Q || !dist || !tree || !cidx || !pcell) { st = HS_ERR_NO_MEMORY; goto out; }
-    for (size_t i = 0; i < occ; i++) memcpy(&Q[3 * i], &P[3 * rep[i]], 3 * sizeof(double));
+    if (!Q || !dist || !tree || !orig || !pcell) { st = HS_ERR_NO_MEMORY; goto out; }
 
-    /* seed: nearest the centroid */
+    /* seed: nearest the centroid (input order, ties to the lower index) */
     double c[3] = {0, 0, 0};
-    for (size_t i = 0; i < occ; i++) hs__v3_add(c, &Q[3 * i], c);
+    for (size_t i = 0; i < occ; i++) hs__v3_add(c, &P[3 * rep[i]], c);
     for (int k = 0; k < 3; k++) c[k] /= (double)occ;
-    size_t cur = 0;
+    size_t seed = 0;
     double bd = DBL_MAX;
     for (size_t i = 0; i < occ; i++) {
         double e[3];
-        hs__v3_sub(&Q[3 * i], c, e);
+        hs__v3_sub(&P[3 * rep[i]], c, e);
         double d = hs__v3_dot(e, e);
-        if (d < bd) { bd = d; cur = i; }
+        if (d < bd) { bd = d; seed = i; }
     }
 
     /* uniform grid over the points (cells >= 2 h, at most ~4 occ cells) */
-    double mn[3], mx[3];
-    bbox(Q, occ, mn, mx);
+    double mn[3] = {DBL_MAX, DBL_MAX, DBL_MAX}, mx[3] = {-DBL_MAX, -DBL_MAX, -DBL_MAX};
+    for (size_t i = 0; i < occ; i++)
+        for (int k = 0; k < 3; k++) {
+            double v = P[3 * rep[i] + k];
+            if (v < mn[k]) mn[k] = v;
+            if (v > mx[k]) mx[k] = v;
+        }
     double cs = 2 * h;
     int dim[3];
     for (;;) {
@@ -317,7 +341,7 @@ static hs_status fps(const double *P, const size_t *rep, size_t occ, double h, s
     for (size_t i = 0; i < occ; i++) {
         size_t cell = 0;
         for (int k = 2; k >= 0; k--) {
-            double t = (Q[3 * i + k] - mn[k]) * inv;
+            double t = (P[3 * rep[i] + k] - mn[k]) * inv;
             int ck = t <= 0 ? 0 : t >= dim[k] - 1 ? dim[k] - 1 : (int)t;
             cell = cell * (size_t)dim[k] + (size_t)ck;
         }
@@ -325,15 +349,23 @@ static hs_status fps(const double *P, const size_t *rep, size_t occ, double h, s
         cstart[cell + 1]++;
     }
     for (size_t k = 0; k < ncell; k++) cstart[k + 1] += cstart[k];
-    for (size_t i = 0; i < occ; i++) cidx[cstart[pcell[i]]++] = (uint32_t)i; /* cstart[k] -> end of k */
+    /* counting sort into cell order (stable: input order within a cell) */
+    size_t cur = 0;
+    for (size_t i = 0; i < occ; i++) {
+        uint32_t pos = cstart[pcell[i]]++; /* cstart[k] -> end of k */
+        orig[pos] = (uint32_t)i;
+        memcpy(&Q[3 * (size_t)pos], &P[3 * rep[i]], 3 * sizeof(double));
+        if (i == seed) cur = pos;
+    }
     for (size_t k = ncell; k > 0; k--) cstart[k] = cstart[k - 1];
     cstart[0] = 0;
+    for (size_t i = occ; i < L; i++) orig[i] = (uint32_t)i; /* padding: after every point */
 
     /* distances: DBL_MAX = not yet reached, -1 = taken, -2 = padding */
     for (size_t i = 0; i < L; i++) dist[i] = i < occ ? DBL_MAX : -2;
-#define BETTER(a, b) (dist[a] > dist[b] || (dist[a] == dist[b] && (a) < (b)))
+#define BETTER(a, b) (dist[a] > dist[b] || (dist[a] == dist[b] && orig[a] < orig[b]))
     for (size_t k = 0; k < m; k++) {
-        sel[k] = rep[cur];
+        sel[k] = rep[orig[cur]];
         const double far = dist[cur];
         dist[cur] = -1; /* taken */
         const double *q = &Q[3 * cur];
@@ -351,7 +383,7 @@ static hs_status fps(const double *P, const size_t *rep, size_t occ, double h, s
                 tree[i] = BETTER(a, b) ? a : b;
             }
         } else {
-            double R = sqrt(far) * (1 + 1e-9);
+            const double R = sqrt(far) * (1 + 1e-9);
             int lo[3], hi[3];
             for (int j = 0; j < 3; j++) {
                 double tol = 1e-9 * (fabs(q[j]) + fabs(mn[j]) + R + cs);
@@ -367,17 +399,15 @@ static hs_status fps(const double *P, const size_t *rep, size_t occ, double h, s
             for (int z = lo[2]; z <= hi[2]; z++)
                 for (int y = lo[1]; y <= hi[1]; y++) {
                     size_t row = ((size_t)z * dim[1] + y) * dim[0];
-                    for (uint32_t s = cstart[row + lo[0]], e = cstart[row + hi[0] + 1]; s < e; s++) {
-                        uint32_t i = cidx[s];
-                        if (dist[i] < 0) continue;
-                        const double *p = &Q[3 * i];
+                    for (uint32_t i = cstart[row + lo[0]], e = cstart[row + hi[0] + 1]; i < e; i++) {
+                        const double *p = &Q[3 * (size_t)i];
                         double e0 = p[0] - q[0], e1 = p[1] - q[1], e2 = p[2] - q[2];
                         double d = e0 * e0 + e1 * e1 + e2 * e2;
-                        if (d < dist[i]) {
+                        if (d < dist[i]) { /* never for a taken point (dist -1) */
                             dist[i] = d;
                             for (size_t t = (L + i) >> 1; t >= 1; t >>= 1) {
-                                uint32_t a = tree[2 * t], b = tree[2 * t + 1];
-                                uint32_t w = BETTER(a, b) ? a : b;
+                                uint32_t ta = tree[2 * t], tb = tree[2 * t + 1];
+                                uint32_t w = BETTER(ta, tb) ? ta : tb;
                                 if (tree[t] == w && w != i) break; /* unchanged above */
                                 tree[t] = w;
                             }
@@ -389,13 +419,8 @@ static hs_status fps(const double *P, const size_t *rep, size_t occ, double h, s
     }
 #undef BETTER
 out:
-    free(Q); free(dist); free(tree); free(cidx); free(cstart); free(pcell);
+    free(Q); free(dist); free(tree); free(orig); free(cstart); free(pcell);
     return st;
-}
-
-static int cmp_size(const void *a, const void *b) {
-    size_t x = *(const size_t *)a, y = *(const size_t *)b;
-    return x < y ? -1 : x > y;
 }
 
 hs_status hs__pp_subsample(const double *P, size_t n, size_t m, size_t *sel, size_t *count) {
@@ -419,6 +444,7 @@ hs_status hs__pp_subsample(const double *P, size_t n, size_t m, size_t *sel, siz
     vhash H;
     size_t *rep = NULL;
     double *repd = NULL;
+    uint8_t *taken = NULL;
     hs_status st = vhash_init(&H, n < 4 * m + 64 ? n : 4 * m + 64);
     if (st != HS_OK) goto out;
 
@@ -428,10 +454,20 @@ hs_status hs__pp_subsample(const double *P, size_t n, size_t m, size_t *sel, siz
     double best_ge = hmin, best_le = hi; /* smallest occ >= m / largest occ <= m */
     size_t occ_ge = SIZE_MAX, occ_le = 0;
     double h = ext / sqrt((double)m);
+    /* Every search pass records the cells' points for up to hi_target cells:
+     * the pass that lands in the target is the one selected below, and its
+     * points need no pass of their own. */
+    rep = hs__alloc(hi_target, sizeof(size_t), "subsample");
+    repd = hs__alloc(hi_target, sizeof(double), "subsample");
+    if (!rep || !repd) { st = HS_ERR_NO_MEMORY; goto out; }
+    double h_last = -1;
+    size_t occ_last = 0;
     for (int it = 0; it < 40; it++) {
         if (!(h > lo && h < hi)) h = sqrt(lo * hi);
-        size_t occ = voxel_pass(P, n, mn, h, &H, NULL, NULL, 0);
+        size_t occ = voxel_pass(P, n, mn, mx, h, &H, rep, repd, hi_target);
         if (occ == SIZE_MAX) { st = HS_ERR_NO_MEMORY; goto out; }
+        h_last = h;
+        occ_last = occ;
         if (occ >= m && occ < occ_ge) { occ_ge = occ; best_ge = h; }
         if (occ <= m && occ > occ_le) { occ_le = occ; best_le = h; }
         if (occ >= lo_target && occ <= hi_target) break;
@@ -447,17 +483,19 @@ hs_status hs__pp_subsample(const double *P, size_t n, size_t m, size_t *sel, siz
     /* the occupancy at hsel is known from the search, except in the
      * duplicates case; a pass that finds more cells than room is redone */
     size_t rep_cap = use_fps ? (occ_ge != SIZE_MAX ? occ_ge : m) : (occ_le > 0 ? occ_le : m);
-    size_t occ;
-    for (;;) {
-        rep = hs__alloc(rep_cap, sizeof(size_t), "subsample");
-        repd = hs__alloc(rep_cap, sizeof(double), "subsample");
-        if (!rep || !repd) { st = HS_ERR_NO_MEMORY; goto out; }
-        occ = voxel_pass(P, n, mn, hsel, &H, rep, repd, rep_cap);
-        if (occ == SIZE_MAX) { st = HS_ERR_NO_MEMORY; goto out; }
-        if (occ <= rep_cap) break;
-        free(rep);
-        free(repd);
-        rep_cap = occ;
+    size_t occ = occ_last;
+    if (!(hsel == h_last && occ_last <= hi_target)) { /* not the last pass's size */
+        for (;;) {
+            free(rep);
+            free(repd);
+            rep = hs__alloc(rep_cap, sizeof(size_t), "subsample");
+            repd = hs__alloc(rep_cap, sizeof(double), "subsample");
+            if (!rep || !repd) { st = HS_ERR_NO_MEMORY; goto out; }
+            occ = voxel_pass(P, n, mn, mx, hsel, &H, rep, repd, rep_cap);
+            if (occ == SIZE_MAX) { st = HS_ERR_NO_MEMORY; goto out; }
+            if (occ <= rep_cap) break;
+            rep_cap = occ;
+        }
     }
 
     if (!use_fps || occ <= m) {
@@ -469,11 +507,19 @@ hs_status hs__pp_subsample(const double *P, size_t n, size_t m, size_t *sel, siz
         if (st != HS_OK) goto out;
         *count = m;
     }
-    qsort(sel, *count, sizeof(size_t), cmp_size);
+    /* into input order: the indices are distinct and < n, so a flag per
+     * point sorts them in O(n) (qsort's comparisons cost more than the
+     * voxel pass) */
+    taken = hs__calloc(n, 1, "subsample");
+    if (!taken) { st = HS_ERR_NO_MEMORY; goto out; }
+    for (size_t k = 0; k < *count; k++) taken[sel[k]] = 1;
+    for (size_t i = 0, k = 0; i < n; i++)
+        if (taken[i]) sel[k++] = i;
 out:
     vhash_free(&H);
     free(rep);
     free(repd);
+    free(taken);
     return st;
 }
 

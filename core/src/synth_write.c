@@ -32,6 +32,11 @@ static int png_encode(FILE *fp, int w, int h, const uint16_t *px, unsigned char 
     if (setjmp(png_jmpbuf(png))) { png_destroy_write_struct(&png, &info); return 0; }
     png_init_io(png, fp);
     png_set_compression_level(png, 3);
+    /* Up only: libpng unfilters Sub, Average and Paeth rows byte by byte
+     * through a loop-carried dependency, Up rows without one; on depth
+     * frames adaptive filtering saves ~1 % of the file and costs ~10 % of
+     * the decode (bench_scan's filter variants). */
+    png_set_filter(png, PNG_FILTER_TYPE_BASE, PNG_FILTER_UP);
     png_set_IHDR(png, info, (png_uint_32)w, (png_uint_32)h, 16, PNG_COLOR_TYPE_GRAY, PNG_INTERLACE_NONE,
                  PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
     png_write_info(png, info);
