@@ -106,16 +106,25 @@ static void bench_frame(const char *label, const char *json_path, const char *pn
     bench_report(what, bench_median(t, g_reps), 1, "frames", 0, "-");
     hs_scan_info info;
     memset(&info, 0, sizeof info);
-    for (int r = 0; r < g_reps; r++) {
-        hs_scan *sc = NULL;
-        double t0 = bench_now();
-        if (hs_scan_load(json_path, NULL, &sc) != HS_OK) { fprintf(stderr, "%s\n", hs_last_error()); exit(1); }
-        t[r] = bench_now() - t0;
-        hs_scan_get_info(sc, &info);
-        hs_scan_destroy(sc);
+    for (int threaded = 1; threaded >= 0; threaded--) {
+        hs__scan_threaded = threaded;
+        for (int r = 0; r < g_reps; r++) {
+            hs_scan *sc = NULL;
+            double t0 = bench_now();
+            if (hs_scan_load(json_path, NULL, &sc) != HS_OK) { fprintf(stderr, "%s\n", hs_last_error()); exit(1); }
+            t[r] = bench_now() - t0;
+            hs_scan_get_info(sc, &info);
+            hs_scan_destroy(sc);
+        }
+        if (threaded) {
+            snprintf(what, sizeof what, "[%s] hs_scan_load (JSON + PNG + preprocess, rows decoded on a worker)", label);
+            bench_report(what, bench_median(t, g_reps), 1, "frames", 5e-3, "<= 5 ms");
+        } else {
+            snprintf(what, sizeof what, "[%s] hs_scan_load, one thread (decode, then preprocess)", label);
+            bench_report(what, bench_median(t, g_reps), 1, "frames", 0, "-");
+        }
     }
-    snprintf(what, sizeof what, "[%s] hs_scan_load (JSON + PNG + preprocess)", label);
-    bench_report(what, bench_median(t, g_reps), 1, "frames", 5e-3, "<= 5 ms");
+    hs__scan_threaded = 1;
     printf("  [%s] points out: %zu of %zu valid pixels, checksum %016llx\n", label, npts, info.num_raw_points,
            (unsigned long long)hp);
     free(t);
@@ -175,7 +184,7 @@ static void bench_blob(void) {
                         {0.06, -0.06, 0.5}};
     int kj[6] = {0, 4, 9, 14, 19, 24};
     for (int i = 0; i < 6; i++) { memcpy(&kp[3 * kj[i]], kpv[i], sizeof kpv[i]); present[kj[i]] = 1; }
-    hs__depth_frame fr = {W, H, img, NULL, fx, fy, cx, cy, 0.001, kp, present};
+    hs__depth_frame fr = {W, H, img, NULL, fx, fy, cx, cy, 0.001, kp, present, NULL, NULL};
     bench_frame("blob", json_path, png_path, &fr);
     remove(png_path);
     remove(json_path);
@@ -240,7 +249,7 @@ static void bench_synth(void) {
         int w, h;
         if (hs__png_decode_depth(pb, pn, "frame.png", meta.width, meta.height, &img, &w, &h) != HS_OK) exit(1);
         hs__depth_frame fr = {w, h, img, NULL, meta.fx, meta.fy, meta.cx, meta.cy, meta.depth_scale,
-                              meta.has_keypoints ? meta.keypoints : NULL, meta.kp_present};
+                              meta.has_keypoints ? meta.keypoints : NULL, meta.kp_present, NULL, NULL};
         if (meta.is_left) fprintf(stderr, "  (frame %d is a left hand: (b) sees it unmirrored)\n", fi);
         char label[32];
         snprintf(label, sizeof label, "synth %d", fi);

@@ -47,7 +47,11 @@
  * derived per depth value from the same floating-point test (exact, since
  * fl(d * depth_scale) is monotone in d). Farthest-point sampling visits only
  * the grid cells near the newly taken point whose distances can change, with
- * a tournament tree for the argmax (same tie rule).
+ * a tournament tree for the argmax (same tie rule). While the image is still
+ * being decoded (a worker thread of scan_png.c), each step waits for the
+ * rows it reads: segmentation follows the decoder down the search box, the
+ * steps after it run while the rows below the box decode, and the counts of
+ * those rows come last.
  */
 #include "preprocess.h"
 #include "linalg.h"
@@ -57,6 +61,7 @@
 #include <string.h>
 
 #define PLY_RADIUS 0.01
+#define WAIT_ROWS 96
 #define MIN_NEIGHBOURS 4
 #define FPS_MAX_POINTS 5000
 
@@ -639,9 +644,59 @@ static int wrist_plane(const double *kp, const int32_t *present, double *wrist, 
     return 1;
 }
 
+/* The counts of step 1: pixels with depth data and within the depth range,
+ * over rows [0, rows). */
+typedef struct {
+    size_t raw, inrange;
+    int rows; /* counted so far */
+    int pad_;
+    uint16_t lo16, span16;
+    int any_range; /* dlo <= dhi */
+} pp_counts;
+
+/* Counts rows up to k (after waiting for them); 0 if the decode failed. */
+static int count_rows(const hs__depth_frame *f, pp_counts *c, int k) {
+    if (k <= c->rows) return 1;
+    if (f->wait_rows && !f->wait_rows(f->wait_ctx, k)) return 0;
+    const int w = f->w;
+    for (int v = c->rows; v < k; v++) {
+        const uint16_t *row = f->depth + (size_t)v * w;
+        uint32_t nr = 0, ni = 0;
+        for (int u = 0; u < w; u++) {
+            uint16_t d = row[u];
+            nr += d != 0;
+            ni += (uint16_t)(d - c->lo16) <= c->span16;
+        }
+        c->raw += nr;
+        c->inrange += c->any_range ? ni : 0;
+    }
+    c->rows = k;
+    return 1;
+}
+
+/* The errors of complete counts, recorded; 0 if none. */
+static int counts_error(const char *name, const pp_counts *c, const hs__pp_params *p) {
+    if (c->raw == 0) {
+        empty(name, "no pixel has depth data (all zero)");
+        return 1;
+    }
+    if (c->inrange == 0) {
+        hs__error(HS_ERR_NUMERIC, "%s: empty frame: none of %zu pixels with depth lies in [%g, %g] m",
+                  name, c->raw, p->depth_min, p->depth_max);
+        return 1;
+    }
+    return 0;
+}
+
+/* The decode of the rows failed: the decoder's finish reports why. */
+static hs_status decode_failed(const char *name) {
+    return hs__error(HS_ERR_FORMAT, "%s: the image could not be decoded", name);
+}
+
 hs_status hs__preprocess_depth(const hs__depth_frame *f, const hs__pp_params *p, const char *name,
                                hs__cloud *out, size_t *num_raw) {
     memset(out, 0, sizeof *out);
+    *num_raw = 0;
     const int w = f->w, h = f->h;
     const uint16_t *D = f->depth;
     const double scale = f->depth_scale;
@@ -689,27 +744,26 @@ hs_status hs__preprocess_depth(const hs__depth_frame *f, const hs__pp_params *p,
         klo = (unsigned)ceil(a);
         khi = b < 0 ? 0 : (unsigned)floor(b);
     }
-    /* the counts over the whole frame (vectorizable) */
-    size_t raw = 0, inrange = 0;
-    const uint16_t lo16 = (uint16_t)(dlo <= dhi ? dlo : 0), span16 = (uint16_t)(dlo <= dhi ? dhi - dlo : 0);
-    for (int v = 0; v < h; v++) {
-        const uint16_t *row = D + (size_t)v * w;
-        uint32_t nr = 0, ni = 0;
-        for (int u = 0; u < w; u++) {
-            uint16_t d = row[u];
-            nr += d != 0;
-            ni += (uint16_t)(d - lo16) <= span16;
-        }
-        raw += nr;
-        inrange += dlo <= dhi ? ni : 0;
-    }
-    *num_raw = raw;
-    if (raw == 0) { st = empty(name, "no pixel has depth data (all zero)"); goto out; }
-    if (inrange == 0) {
-        hs__error(HS_ERR_NUMERIC, "%s: empty frame: none of %zu pixels with depth lies in [%g, %g] m",
-                  name, raw, p->depth_min, p->depth_max);
-        st = HS_ERR_NUMERIC;
-        goto out;
+    /* The counts over the whole frame (vectorizable), row by row as the rows
+     * arrive: with a decode in progress (f->wait_rows) everything below waits
+     * for the rows it reads, and the counts of the rows past the hand are
+     * made last, while those rows decode. Their two errors come before any
+     * other "empty frame" (as if counted first): EMPTY() completes them. */
+    pp_counts rc = {0, 0, 0, 0, dlo <= dhi ? (uint16_t)dlo : (uint16_t)0,
+                    dlo <= dhi ? (uint16_t)(dhi - dlo) : (uint16_t)0, dlo <= dhi};
+#define COUNT_TO(k)                                                                       \
+    do {                                                                                  \
+        if (!count_rows(f, &rc, (k))) { st = decode_failed(name); goto out; }             \
+    } while (0)
+#define EMPTY(why)                                                                        \
+    do {                                                                                  \
+        COUNT_TO(h);                                                                      \
+        st = counts_error(name, &rc, p) ? HS_ERR_NUMERIC : empty(name, (why));            \
+        goto out;                                                                         \
+    } while (0)
+    if (!f->wait_rows) {
+        COUNT_TO(h);
+        if (counts_error(name, &rc, p)) { st = HS_ERR_NUMERIC; goto out; }
     }
 
     /* 2. segmentation, inside the search box [U0, U1] x [V0, V1]: the whole
@@ -730,7 +784,7 @@ hs_status hs__preprocess_depth(const hs__depth_frame *f, const hs__pp_params *p,
             table_range(ay, h, yl - 1e-9 * (1 + fabs(yl)), yh + 1e-9 * (1 + fabs(yh)), &V0, &V1);
         }
     }
-    if (U1 < U0 || V1 < V0) { st = empty(name, "no pixel is left after hand segmentation"); goto out; }
+    if (U1 < U0 || V1 < V0) EMPTY("no pixel is left after hand segmentation");
     /* seg: the search box, row stride SW; (u, v) at SEG(u, v) */
     const size_t SW = (size_t)(U1 - U0 + 1);
     seg = hs__alloc(SW * (size_t)(V1 - V0 + 1), 1, "segmentation");
@@ -738,6 +792,9 @@ hs_status hs__preprocess_depth(const hs__depth_frame *f, const hs__pp_params *p,
 #define SEG(u, v) seg[(size_t)((v) - V0) * SW + (size_t)((u) - U0)]
     int u0 = w, u1 = -1, v0 = h, v1 = -1;
     for (int v = V0; v <= V1; v++) {
+        /* rows in blocks: each wait for the decoder is a sleep and a wake-up
+         * (tens of microseconds), the work on a block of rows a few */
+        if (v >= rc.rows) COUNT_TO(v + WAIT_ROWS <= V1 + 1 ? v + WAIT_ROWS : V1 + 1);
         const uint16_t *row = D + (size_t)v * w;
         const uint8_t *mrow = use_mask ? f->mask + (size_t)v * w : NULL;
         uint8_t *srow = &SEG(U0, v);
@@ -770,8 +827,9 @@ hs_status hs__preprocess_depth(const hs__depth_frame *f, const hs__pp_params *p,
             v1 = v;
         }
     }
-    if (u1 < 0) { st = empty(name, "no pixel is left after hand segmentation"); goto out; }
+    if (u1 < 0) EMPTY("no pixel is left after hand segmentation");
     const int bw = u1 - u0 + 1, bh = v1 - v0 + 1;
+    COUNT_TO(v1 + 3 < h ? v1 + 3 : h); /* E's rows */
 
     /* E: the depth of the valid pixels of the box [u0-2, u1+2] x [v0-2, v1+2]
      * (0 elsewhere, also outside the frame); stride EW, (u, v) at EI(u, v) */
@@ -841,10 +899,7 @@ hs_status hs__preprocess_depth(const hs__depth_frame *f, const hs__pp_params *p,
     size_t nc = 0;
     for (int v = v0; v <= v1; v++)
         for (int u = u0; u <= u1; u++) nc += SEG(u, v) != 0;
-    if (nc == 0) {
-        st = empty(name, "no point is left after flying-pixel and outlier removal");
-        goto out;
-    }
+    if (nc == 0) EMPTY("no point is left after flying-pixel and outlier removal");
     cand = hs__alloc(nc, sizeof(size_t), "candidates");
     cp = hs__alloc(nc, 3 * sizeof(double), "candidates");
     if (!cand || !cp) { st = HS_ERR_NO_MEMORY; goto out; }
@@ -902,6 +957,10 @@ hs_status hs__preprocess_depth(const hs__depth_frame *f, const hs__pp_params *p,
         }
         pca_normal(&acc, P, &out->nrm[3 * k]);
     }
+    COUNT_TO(h); /* the rows past the hand */
+    *num_raw = rc.raw;
+#undef COUNT_TO
+#undef EMPTY
 #undef VALID
 #undef SEG
 #undef EI

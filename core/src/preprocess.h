@@ -29,6 +29,12 @@ typedef struct hs__depth_frame {
     double fx, fy, cx, cy, depth_scale;
     const double *keypoints; /* 75 doubles, camera frame; NULL: none */
     const int32_t *present;  /* 25 flags */
+    /* NULL: every row of depth is there. Else the image is still being
+     * decoded: wait_rows(wait_ctx, k) blocks until rows 0..k-1 are, and
+     * returns 0 if the decode failed (preprocessing then stops with an
+     * error the decoder's finish replaces). */
+    int (*wait_rows)(void *wait_ctx, int rows);
+    void *wait_ctx;
 } hs__depth_frame;
 
 /* The continuity threshold between neighbouring pixels at depth z (metres):

@@ -120,6 +120,10 @@ static int keypoints_from_pose(const hs__scan_meta *meta, double *kp, int32_t *p
     return 1;
 }
 
+int hs__scan_threaded = 1;
+
+static int wait_rows(void *ctx, int rows) { return hs__png_rows_wait(ctx, rows); }
+
 hs_status hs__scan_build(hs__scan_meta *meta, const char *name, const void *depth_png,
                          size_t depth_size, const char *depth_name, const void *mask_png,
                          size_t mask_size, const char *mask_name, const void *ply, size_t ply_size,
@@ -149,18 +153,29 @@ hs_status hs__scan_build(hs__scan_meta *meta, const char *name, const void *dept
         st = hs__preprocess_cloud(&raw, kp, kp_present, &pp, ply_name, &pts);
         if (st != HS_OK) goto fail;
     } else {
+        /* The rows decode on a worker while the mask decodes here and
+         * preprocessing works on the rows already there (a frame's load is
+         * mostly inflate, and the hand's rows end before the image does). */
         int w = 0, h = 0;
-        st = hs__png_decode_depth(depth_png, depth_size, depth_name, meta->width, meta->height, &depth,
-                                  &w, &h);
+        const uint16_t *rows_px = NULL;
+        hs__png_rows *rows = NULL;
+        st = hs__png_depth_start(depth_png, depth_size, depth_name, meta->width, meta->height,
+                                 hs__scan_threaded && (size_t)meta->width * (size_t)meta->height >= HS__SCAN_THREADED_PIXELS,
+                                 &rows, &rows_px, &w, &h);
         if (st != HS_OK) goto fail;
         depth_bytes = sizeof(uint16_t) * (size_t)w * (size_t)h;
-        if (mask_png) {
+        if (mask_png)
             st = hs__png_decode_mask(mask_png, mask_size, mask_name, meta->width, meta->height, &mask);
-            if (st != HS_OK) goto fail;
+        if (st == HS_OK) {
+            hs__depth_frame f = {w, h, rows_px, mask, meta->fx, meta->fy, meta->cx, meta->cy,
+                                 meta->depth_scale, kp, kp_present, wait_rows, rows};
+            st = hs__preprocess_depth(&f, &pp, depth_name, &pts, &num_raw);
         }
-        hs__depth_frame f = {w, h, depth, mask, meta->fx, meta->fy, meta->cx, meta->cy,
-                             meta->depth_scale, kp, kp_present};
-        st = hs__preprocess_depth(&f, &pp, depth_name, &pts, &num_raw);
+        /* a decode error wins over what preprocessing made of a partial image */
+        void *px = NULL;
+        hs_status dst = hs__png_finish(rows, &px);
+        depth = px;
+        if (dst != HS_OK) st = dst;
         if (st != HS_OK) goto fail;
     }
 

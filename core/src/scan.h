@@ -22,6 +22,12 @@ extern "C" {
 /* Limits on what an input may declare (stb-style), checked before any
  * allocation that depends on them. */
 #define HS__SCAN_MAX_DIM 8192                       /* image width / height */
+/* Depth images of at least this many pixels decode on a worker thread
+ * while preprocessing starts (smaller ones: a thread costs more than it
+ * saves). */
+#define HS__SCAN_THREADED_PIXELS 65536
+/* 0: never (bench_scan's one-thread comparison); 1 by default. */
+extern int hs__scan_threaded;
 #define HS__SCAN_MAX_JSON_BYTES (16u << 20)          /* sidecar file */
 #define HS__SCAN_MAX_PNG_BYTES (256u << 20)          /* PNG file */
 #define HS__SCAN_MAX_PLY_BYTES ((size_t)1 << 30)     /* PLY file */
@@ -64,6 +70,22 @@ hs_status hs__png_decode_depth(const void *data, size_t size, const char *name, 
                                int want_h, uint16_t **out, int *w, int *h);
 hs_status hs__png_decode_mask(const void *data, size_t size, const char *name, int want_w,
                               int want_h, uint8_t **out);
+
+/* A depth PNG decoded while the caller works: _start reads the header (the
+ * checks above fail here) and, with threaded != 0, decodes the rows on a
+ * worker thread (else, or if no thread can start, before it returns).
+ * *pixels is the image, valid row by row: hs__png_rows_wait(r, k) blocks
+ * until rows 0..k-1 are decoded and returns 1, or 0 if the decode failed.
+ * hs__png_finish joins the worker and frees r; it returns the decode's
+ * status (its error recorded on the caller's thread) and hands the image to
+ * *pixels (the caller frees it; NULL on failure, or freed if pixels is
+ * NULL). r must be finished on every path. */
+typedef struct hs__png_rows hs__png_rows;
+hs_status hs__png_depth_start(const void *data, size_t size, const char *name, int want_w,
+                              int want_h, int threaded, hs__png_rows **r, const uint16_t **pixels,
+                              int *w, int *h);
+int hs__png_rows_wait(hs__png_rows *r, int rows);
+hs_status hs__png_finish(hs__png_rows *r, void **pixels);
 
 /* A point cloud: n points (3n doubles), normals (3n, or NULL if the file has
  * none). */

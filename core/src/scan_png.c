@@ -10,11 +10,20 @@
  * image-sized allocation) and ancillary chunks at most 8 MiB each. The whole
  * stream is read to IEND, so a truncated file is an error even when its
  * image data happens to be complete.
+ *
+ * A depth image can be decoded on a worker thread while the caller works on
+ * the rows already decoded (hs__png_depth_start, hs__png_rows_wait,
+ * hs__png_finish): the header is read on the caller's thread, so a wrong
+ * size or type fails at once; the rows on the worker, which publishes how
+ * many are done. A libpng error in the rows jumps to the worker's own
+ * setjmp and is reported by hs__png_finish on the caller's thread (the
+ * last-error message is per thread).
  */
 #include "scan.h"
 #include "scratch.h"
 
 #include <png.h>
+#include <pthread.h>
 #include <setjmp.h>
 #include <stdlib.h>
 #include <string.h>
@@ -61,10 +70,8 @@ static const char *colour_name(int ct) {
     }
 }
 
-static hs_status decode_png(png_ctx *c);
-
-/* PNG samples are big-endian. One pass over the whole image (vectorized by
- * the compiler) is ~4x cheaper than libpng's per-row png_set_swap. */
+/* PNG samples are big-endian. One pass over the rows (vectorized by the
+ * compiler) is ~4x cheaper than libpng's per-row png_set_swap. */
 static void to_native_u16(void *pixels, size_t n) {
     const uint16_t probe = 1;
     unsigned char first;
@@ -74,9 +81,81 @@ static void to_native_u16(void *pixels, size_t n) {
     for (size_t i = 0; i < n; i++) p[i] = (uint16_t)(p[i] >> 8 | p[i] << 8);
 }
 
-/* kind 16: depth (uint16 out), kind 8: mask (uint8 out). */
-static hs_status decode(const void *data, size_t size, const char *name_arg, int want_w,
-                        int want_h, int kind, void **out, int *ow, int *oh) {
+/* A decode in progress: the header read, the rows to come. */
+struct hs__png_rows {
+    png_ctx c;
+    png_structp png;
+    png_infop info;
+    int interlaced;
+    /* the rows' progress, under mu */
+    pthread_mutex_t mu;
+    pthread_cond_t cv;
+    int rows_done; /* rows decoded and in native byte order */
+    int need;      /* > 0: the caller waits for that many rows */
+    int finished;  /* the rows' decode has returned */
+    int failed;    /* a libpng error in the rows (message in c.msg) */
+    int threaded;  /* 1: a worker runs (joined in hs__png_finish) */
+    pthread_t thread;
+};
+
+/* Rows are published in batches: each publication takes the lock, and the
+ * caller needs rows in blocks anyway. */
+#define PUBLISH_ROWS 16
+
+static void publish(hs__png_rows *r, int rows, int finished, int failed) {
+    pthread_mutex_lock(&r->mu);
+    r->rows_done = rows;
+    r->finished |= finished;
+    r->failed |= failed;
+    if (r->finished || (r->need > 0 && rows >= r->need)) pthread_cond_signal(&r->cv);
+    pthread_mutex_unlock(&r->mu);
+}
+
+/* The rows and the rest of the stream (to IEND). Nothing local is used
+ * after a jump. */
+static void *read_rows(void *arg) {
+    hs__png_rows *r = arg;
+    png_structp png = r->png;
+    const png_uint_32 w = r->c.w, h = r->c.h;
+    if (setjmp(png_jmpbuf(png))) {
+        publish(r, r->rows_done, 1, 1);
+        return NULL;
+    }
+    if (r->interlaced) { /* rows are final only after the last pass */
+        png_read_image(png, r->c.rows);
+        if (r->c.kind == 16) to_native_u16(r->c.pixels, (size_t)w * h);
+        publish(r, (int)h, 0, 0);
+    } else {
+        png_uint_32 y0 = 0;
+        for (png_uint_32 y = 0; y < h; y++) {
+            png_read_row(png, r->c.rows[y], NULL);
+            if (y + 1 == h || (y + 1) % PUBLISH_ROWS == 0) {
+                if (r->c.kind == 16) to_native_u16(r->c.rows[y0], (size_t)w * (y + 1 - y0));
+                y0 = y + 1;
+                publish(r, (int)(y + 1), 0, 0);
+            }
+        }
+    }
+    png_read_end(png, NULL);
+    publish(r, (int)h, 1, 0);
+    return NULL;
+}
+
+static hs_status read_header(hs__png_rows *r);
+
+static void rows_free(hs__png_rows *r) {
+    if (r->png) png_destroy_read_struct(&r->png, &r->info, NULL);
+    free(r->c.rows);
+    pthread_mutex_destroy(&r->mu);
+    pthread_cond_destroy(&r->cv);
+    free(r);
+}
+
+/* kind 16: depth (uint16 out), kind 8: mask (uint8 out). threaded: decode
+ * the rows on a worker (if one can be started), else here, before return. */
+static hs_status start(const void *data, size_t size, const char *name_arg, int want_w, int want_h,
+                       int kind, int threaded, hs__png_rows **out) {
+    *out = NULL;
     const char *const name = name_arg ? name_arg : "(png)";
     if (!data || size < 8 || png_sig_cmp((png_const_bytep)data, 0, 8) != 0)
         return hs__error(HS_ERR_FORMAT, "%s: not a PNG file (bad signature)", name);
@@ -93,24 +172,32 @@ static hs_status decode(const void *data, size_t size, const char *name_arg, int
             return hs__error(HS_ERR_OUT_OF_RANGE, "%s: image declares %ux%u pixels (at most %d per side)",
                              name, (unsigned)dw, (unsigned)dh, HS__SCAN_MAX_DIM);
     }
-    png_ctx ctx;
-    memset(&ctx, 0, sizeof ctx);
-    ctx.data = data;
-    ctx.size = size;
-    ctx.name = name;
-    ctx.want_w = want_w;
-    ctx.want_h = want_h;
-    ctx.kind = kind;
-    HS_TRY(decode_png(&ctx));
-    *out = ctx.pixels;
-    if (ow) *ow = (int)ctx.w;
-    if (oh) *oh = (int)ctx.h;
+    hs__png_rows *r = calloc(1, sizeof *r);
+    if (!r) return hs__error(HS_ERR_NO_MEMORY, "%s: out of memory", name);
+    pthread_mutex_init(&r->mu, NULL);
+    pthread_cond_init(&r->cv, NULL);
+    r->c.data = data;
+    r->c.size = size;
+    r->c.name = name;
+    r->c.want_w = want_w;
+    r->c.want_h = want_h;
+    r->c.kind = kind;
+    hs_status st = read_header(r);
+    if (st != HS_OK) {
+        rows_free(r);
+        return st;
+    }
+    r->threaded = threaded && pthread_create(&r->thread, NULL, read_rows, r) == 0;
+    if (!r->threaded) read_rows(r);
+    *out = r;
     return HS_OK;
 }
 
-/* The libpng part: everything it needs is in *c, so nothing local is live
- * across the setjmp except the libpng structs (never modified after it). */
-static hs_status decode_png(png_ctx *c) {
+/* The header, through libpng: everything it needs is in *r, so nothing
+ * local is live across the setjmp except the libpng structs (never modified
+ * after it). On success the structs stay in *r for the rows. */
+static hs_status read_header(hs__png_rows *r) {
+    png_ctx *c = &r->c;
     const char *name = c->name;
     const int want_w = c->want_w, want_h = c->want_h, kind = c->kind;
     png_structp png = png_create_read_struct(PNG_LIBPNG_VER_STRING, c, on_error, on_warning);
@@ -174,7 +261,8 @@ static hs_status decode_png(png_ctx *c) {
     if (kind == 8 && bit_depth < 8) {
         png_set_expand_gray_1_2_4_to_8(png);
     }
-    if (interlace != PNG_INTERLACE_NONE) png_set_interlace_handling(png);
+    r->interlaced = interlace != PNG_INTERLACE_NONE;
+    if (r->interlaced) png_set_interlace_handling(png);
     png_read_update_info(png, info);
     size_t bpp = kind == 16 ? 2 : 1;
     if (png_get_rowbytes(png, info) != (size_t)w * bpp) {
@@ -189,30 +277,65 @@ static hs_status decode_png(png_ctx *c) {
         png_longjmp(png, 1);
     }
     for (png_uint_32 y = 0; y < h; y++) c->rows[y] = (png_bytep)c->pixels + (size_t)y * w * bpp;
-    png_read_image(png, c->rows);
-    png_read_end(png, NULL);
-    if (kind == 16) to_native_u16(c->pixels, (size_t)w * h);
-
-    png_destroy_read_struct(&png, &info, NULL);
-    free(c->rows);
-    c->rows = NULL;
     c->w = w;
     c->h = h;
+    r->png = png;
+    r->info = info;
     return HS_OK;
+}
+
+int hs__png_rows_wait(hs__png_rows *r, int rows) {
+    pthread_mutex_lock(&r->mu);
+    while (r->rows_done < rows && !r->finished) {
+        r->need = rows;
+        pthread_cond_wait(&r->cv, &r->mu);
+    }
+    r->need = 0;
+    int ok = r->rows_done >= rows && !r->failed;
+    pthread_mutex_unlock(&r->mu);
+    return ok;
+}
+
+hs_status hs__png_depth_start(const void *data, size_t size, const char *name, int want_w,
+                              int want_h, int threaded, hs__png_rows **out, const uint16_t **pixels,
+                              int *w, int *h) {
+    HS_TRY(start(data, size, name, want_w, want_h, 16, threaded, out));
+    *pixels = (*out)->c.pixels;
+    *w = (int)(*out)->c.w;
+    *h = (int)(*out)->c.h;
+    return HS_OK;
+}
+
+hs_status hs__png_finish(hs__png_rows *r, void **pixels) {
+    if (pixels) *pixels = NULL;
+    if (!r) return HS_OK;
+    if (r->threaded) pthread_join(r->thread, NULL);
+    hs_status st = HS_OK;
+    if (r->failed) st = hs__error(HS_ERR_FORMAT, "%s: %s", r->c.name, r->c.msg);
+    if (pixels && st == HS_OK) *pixels = r->c.pixels;
+    else free(r->c.pixels);
+    rows_free(r);
+    return st;
 }
 
 hs_status hs__png_decode_depth(const void *data, size_t size, const char *name, int want_w,
                                int want_h, uint16_t **out, int *w, int *h) {
+    hs__png_rows *r = NULL;
+    HS_TRY(start(data, size, name, want_w, want_h, 16, 0, &r));
+    if (w) *w = (int)r->c.w;
+    if (h) *h = (int)r->c.h;
     void *p = NULL;
-    HS_TRY(decode(data, size, name, want_w, want_h, 16, &p, w, h));
+    HS_TRY(hs__png_finish(r, &p));
     *out = p;
     return HS_OK;
 }
 
 hs_status hs__png_decode_mask(const void *data, size_t size, const char *name, int want_w,
                               int want_h, uint8_t **out) {
+    hs__png_rows *r = NULL;
+    HS_TRY(start(data, size, name, want_w, want_h, 8, 0, &r));
     void *p = NULL;
-    HS_TRY(decode(data, size, name, want_w, want_h, 8, &p, NULL, NULL));
+    HS_TRY(hs__png_finish(r, &p));
     *out = p;
     return HS_OK;
 }

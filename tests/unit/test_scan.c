@@ -1141,7 +1141,7 @@ static void test_preprocess_matches_reference(void) {
         for (int i = 0; i < w * h; i++) mask[i] = img[i] && img[i] * cases[c].scale < 0.8 ? 255 : 0;
         for (int mode = 0; mode < 4; mode++) { /* keypoints, none, mask, keep_all */
             hs__depth_frame f = {w, h, img, mode == 2 ? mask : NULL, fx, fx * 1.01, cx, cy, cases[c].scale,
-                                 mode == 0 || mode == 3 ? kp : NULL, present};
+                                 mode == 0 || mode == 3 ? kp : NULL, present, NULL, NULL};
             for (int k = 0; k < 5; k++) {
                 if (mode == 3 && k) break;
                 hs_scan_options o = opts(mode == 3, maxp[k]);
@@ -1156,7 +1156,7 @@ static void test_preprocess_matches_reference(void) {
     }
     /* empty frames: the same error */
     uint16_t *img = calloc((size_t)w * h, sizeof(uint16_t));
-    hs__depth_frame f = {w, h, img, NULL, fx, fx, cx, cy, 0.001, kp, present};
+    hs__depth_frame f = {w, h, img, NULL, fx, fx, cx, cy, 0.001, kp, present, NULL, NULL};
     hs_scan_options o = opts(0, 0);
     check_same_depth(&f, &o, "all zero");
     for (int i = 0; i < w * h; i++) img[i] = 3000;
@@ -1225,11 +1225,101 @@ static void test_synth_frame_matches_reference(void) {
         int w = 0, h = 0;
         CHECK_OK(hs__png_decode_depth(pb, pn, "frame.png", meta.width, meta.height, &img, &w, &h));
         hs__depth_frame f = {w, h, img, NULL, meta.fx, meta.fy, meta.cx, meta.cy, meta.depth_scale,
-                             meta.has_keypoints ? meta.keypoints : NULL, meta.kp_present};
+                             meta.has_keypoints ? meta.keypoints : NULL, meta.kp_present, NULL, NULL};
         hs_scan_options o = opts(0, 0);
         check_same_depth(&f, &o, "synthetic frame");
         f.keypoints = NULL;
         check_same_depth(&f, &o, "synthetic frame, no keypoints");
+        hs__scan_meta_free(&meta);
+        free(img); free(js); free(pb);
+    }
+}
+
+/* A synthetic 640x480 frame loaded through hs__scan_load_memory (its rows
+ * decode on a worker while preprocessing starts) gives exactly what the
+ * decode-then-preprocess path gives; a cut or corrupted file fails there
+ * with the message the plain decode gives. */
+static void test_threaded_decode(void) {
+    char folder[600];
+    snprintf(folder, sizeof folder, "%s/synth_threaded", g_dir);
+    hs_synth_options so = tu_synth_options(1, 3);
+    CHECK_OK(hs_synth_dataset(folder, &so, NULL, NULL));
+    for (int fi = 0; fi < 3; fi++) {
+        char jp[700], pp[700];
+        snprintf(jp, sizeof jp, "%s/subject_000/frame_%02d.json", folder, fi);
+        snprintf(pp, sizeof pp, "%s/subject_000/frame_%02d.png", folder, fi);
+        unsigned char *js = NULL, *pb = NULL;
+        size_t jn = 0, pn = 0;
+        CHECK_OK(hs__read_file(jp, 1 << 26, &js, &jn));
+        CHECK_OK(hs__read_file(pp, 1 << 28, &pb, &pn));
+        hs__scan_meta meta;
+        memset(&meta, 0, sizeof meta);
+        CHECK_OK(hs__scan_parse_json_memory((const char *)js, jn, "frame.json", &meta));
+        CHECK((size_t)meta.width * meta.height >= HS__SCAN_THREADED_PIXELS);
+        uint16_t *img = NULL;
+        int w = 0, h = 0;
+        CHECK_OK(hs__png_decode_depth(pb, pn, "memory.png", meta.width, meta.height, &img, &w, &h));
+        hs__depth_frame f = {w, h, img, NULL, meta.fx, meta.fy, meta.cx, meta.cy, meta.depth_scale,
+                             meta.has_keypoints ? meta.keypoints : NULL, meta.kp_present, NULL, NULL};
+        hs__pp_params pp_;
+        CHECK_OK(hs__pp_params_from_options(NULL, &pp_));
+        hs__cloud ref;
+        size_t raw = 0;
+        CHECK_OK(hs__preprocess_depth(&f, &pp_, "memory.png", &ref, &raw));
+        hs_scan *s = NULL;
+        CHECK_OK(hs__scan_load_memory((const char *)js, jn, pb, pn, NULL, 0, NULL, &s));
+        if (s) {
+            size_t n = hs_scan_num_points(s);
+            hs_scan_info info;
+            CHECK_OK(hs_scan_get_info(s, &info));
+            CHECKF(n == ref.n && info.num_raw_points == raw, "frame %d: %zu points (%zu raw), expected %zu (%zu)",
+                   fi, n, info.num_raw_points, ref.n, raw);
+            if (n == ref.n) {
+                double *P = malloc(sizeof(double) * 3 * n), *N = malloc(sizeof(double) * 3 * n);
+                CHECK_OK(hs_scan_get_points(s, P, 3 * n, N, 3 * n));
+                if (meta.is_left) /* the scan holds a left hand mirrored (x negated) */
+                    for (size_t i = 0; i < n; i++) { P[3 * i] = -P[3 * i]; N[3 * i] = -N[3 * i]; }
+                CHECKF(memcmp(P, ref.xyz, sizeof(double) * 3 * n) == 0 &&
+                           memcmp(N, ref.nrm, sizeof(double) * 3 * n) == 0,
+                       "frame %d: points or normals differ from the plain path", fi);
+                free(P); free(N);
+            }
+            hs_scan_destroy(s);
+        }
+        hs__cloud_free(&ref);
+        if (fi == 0) {
+            /* cuts: in the header, through the image data, before IEND */
+            int bad = 0, tried = 0;
+            for (int c = 0; c <= 40; c++) {
+                size_t k = c < 40 ? 40 + (pn - 80) * (size_t)c / 40 : pn - 6;
+                unsigned char *copy = malloc(k);
+                memcpy(copy, pb, k);
+                uint16_t *o = NULL;
+                int ow, oh;
+                hs_status s1 = hs__png_decode_depth(copy, k, "memory.png", w, h, &o, &ow, &oh);
+                char m1[512];
+                snprintf(m1, sizeof m1, "%s", hs_last_error());
+                if (s1 == HS_OK) free(o);
+                hs_scan *t = NULL;
+                hs_status s2 = hs__scan_load_memory((const char *)js, jn, copy, k, NULL, 0, NULL, &t);
+                if (s2 == HS_OK) hs_scan_destroy(t);
+                tried++;
+                if (s1 == HS_OK || s2 != s1 || strcmp(m1, hs_last_error()) != 0) {
+                    if (bad++ < 3) fprintf(stderr, "  cut at %zu: plain %d \"%s\", threaded %d \"%s\"\n", k,
+                                           (int)s1, m1, (int)s2, hs_last_error());
+                }
+                free(copy);
+            }
+            CHECKF(bad == 0, "%d of %d cut files: threaded load differs or succeeds", bad, tried);
+            /* a flipped byte in the middle of the image data: the CRC */
+            unsigned char *copy = malloc(pn);
+            memcpy(copy, pb, pn);
+            copy[pn / 2] ^= 0x5a;
+            hs_scan *t = NULL;
+            CHECK_FAIL(hs__scan_load_memory((const char *)js, jn, copy, pn, NULL, 0, NULL, &t), HS_ERR_FORMAT,
+                       "memory.png", "CRC");
+            free(copy);
+        }
         hs__scan_meta_free(&meta);
         free(img); free(js); free(pb);
     }
@@ -1815,6 +1905,7 @@ int main(void) {
     RUN(test_subsample_matches_reference);
     RUN(test_preprocess_matches_reference);
     RUN(test_synth_frame_matches_reference);
+    RUN(test_threaded_decode);
     RUN(test_ply_ascii_round_trip);
     RUN(test_ply_binary_round_trip);
     RUN(test_ply_malformed);
