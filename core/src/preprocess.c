@@ -55,6 +55,7 @@
  */
 #include "preprocess.h"
 #include "linalg.h"
+#include "scratch.h"
 
 #include <float.h>
 #include <stdlib.h>
@@ -144,9 +145,9 @@ typedef struct {
 static hs_status vhash_alloc(vhash *H, size_t cap, int bits) {
     H->cap = cap;
     H->bits = bits;
-    H->keys = hs__alloc(cap, sizeof(uint64_t), "voxel hash");
-    H->stamp = hs__calloc(cap, sizeof(uint32_t), "voxel hash");
-    H->val = hs__alloc(cap, sizeof(uint32_t), "voxel hash");
+    H->keys = hs__scratch_alloc(cap, sizeof(uint64_t), 0, "voxel hash");
+    H->stamp = hs__scratch_alloc(cap, sizeof(uint32_t), 1, "voxel hash");
+    H->val = hs__scratch_alloc(cap, sizeof(uint32_t), 0, "voxel hash");
     if (!H->keys || !H->stamp || !H->val) return HS_ERR_NO_MEMORY;
     return HS_OK;
 }
@@ -160,7 +161,7 @@ static hs_status vhash_init(vhash *H, size_t n) {
     return vhash_alloc(H, cap, bits);
 }
 static void vhash_free(vhash *H) {
-    free(H->keys); free(H->stamp); free(H->val);
+    hs__scratch_free(H->keys); hs__scratch_free(H->stamp); hs__scratch_free(H->val);
     memset(H, 0, sizeof *H);
 }
 static size_t vhash_home(const vhash *H, uint64_t key) {
@@ -462,8 +463,8 @@ hs_status hs__pp_subsample(const double *P, size_t n, size_t m, size_t *sel, siz
     /* Every search pass records the cells' points for up to hi_target cells:
      * the pass that lands in the target is the one selected below, and its
      * points need no pass of their own. */
-    rep = hs__alloc(hi_target, sizeof(size_t), "subsample");
-    repd = hs__alloc(hi_target, sizeof(double), "subsample");
+    rep = hs__scratch_alloc(hi_target, sizeof(size_t), 0, "subsample");
+    repd = hs__scratch_alloc(hi_target, sizeof(double), 0, "subsample");
     if (!rep || !repd) { st = HS_ERR_NO_MEMORY; goto out; }
     double h_last = -1;
     size_t occ_last = 0;
@@ -491,10 +492,10 @@ hs_status hs__pp_subsample(const double *P, size_t n, size_t m, size_t *sel, siz
     size_t occ = occ_last;
     if (!(hsel == h_last && occ_last <= hi_target)) { /* not the last pass's size */
         for (;;) {
-            free(rep);
-            free(repd);
-            rep = hs__alloc(rep_cap, sizeof(size_t), "subsample");
-            repd = hs__alloc(rep_cap, sizeof(double), "subsample");
+            hs__scratch_free(rep);
+            hs__scratch_free(repd);
+            rep = hs__scratch_alloc(rep_cap, sizeof(size_t), 0, "subsample");
+            repd = hs__scratch_alloc(rep_cap, sizeof(double), 0, "subsample");
             if (!rep || !repd) { st = HS_ERR_NO_MEMORY; goto out; }
             occ = voxel_pass(P, n, mn, mx, hsel, &H, rep, repd, rep_cap);
             if (occ == SIZE_MAX) { st = HS_ERR_NO_MEMORY; goto out; }
@@ -515,16 +516,16 @@ hs_status hs__pp_subsample(const double *P, size_t n, size_t m, size_t *sel, siz
     /* into input order: the indices are distinct and < n, so a flag per
      * point sorts them in O(n) (qsort's comparisons cost more than the
      * voxel pass) */
-    taken = hs__calloc(n, 1, "subsample");
+    taken = hs__scratch_alloc(n, 1, 1, "subsample");
     if (!taken) { st = HS_ERR_NO_MEMORY; goto out; }
     for (size_t k = 0; k < *count; k++) taken[sel[k]] = 1;
     for (size_t i = 0, k = 0; i < n; i++)
         if (taken[i]) sel[k++] = i;
 out:
     vhash_free(&H);
-    free(rep);
-    free(repd);
-    free(taken);
+    hs__scratch_free(rep);
+    hs__scratch_free(repd);
+    hs__scratch_free(taken);
     return st;
 }
 
@@ -540,9 +541,9 @@ static hs_status empty(const char *name, const char *why) {
  * one-pixel empty border, so neighbours need no bounds checks. */
 static hs_status largest_component(uint8_t *seg, size_t ss, int bw, int bh) {
     const size_t pw = (size_t)bw + 2, B = pw * ((size_t)bh + 2);
-    int32_t *label = hs__calloc(B, sizeof(int32_t), "components"); /* 0 background, -1 unvisited */
-    int32_t *queue = hs__alloc((size_t)bw * bh, sizeof(int32_t), "components");
-    if (!label || !queue) { free(label); free(queue); return HS_ERR_NO_MEMORY; }
+    int32_t *label = hs__scratch_alloc(B, sizeof(int32_t), 1, "components"); /* 0 background, -1 unvisited */
+    int32_t *queue = hs__scratch_alloc((size_t)bw * bh, sizeof(int32_t), 0, "components");
+    if (!label || !queue) { hs__scratch_free(label); hs__scratch_free(queue); return HS_ERR_NO_MEMORY; }
     for (int y = 0; y < bh; y++) {
         const uint8_t *srow = seg + (size_t)y * ss;
         int32_t *lrow = label + (size_t)(y + 1) * pw + 1;
@@ -573,8 +574,8 @@ static hs_status largest_component(uint8_t *seg, size_t ss, int bw, int bh) {
         const int32_t *lrow = label + (size_t)(y + 1) * pw + 1;
         for (int x = 0; x < bw; x++) srow[x] = (uint8_t)(lrow[x] == best && best != 0);
     }
-    free(label);
-    free(queue);
+    hs__scratch_free(label);
+    hs__scratch_free(queue);
     return HS_OK;
 }
 
@@ -787,7 +788,7 @@ hs_status hs__preprocess_depth(const hs__depth_frame *f, const hs__pp_params *p,
     if (U1 < U0 || V1 < V0) EMPTY("no pixel is left after hand segmentation");
     /* seg: the search box, row stride SW; (u, v) at SEG(u, v) */
     const size_t SW = (size_t)(U1 - U0 + 1);
-    seg = hs__alloc(SW * (size_t)(V1 - V0 + 1), 1, "segmentation");
+    seg = hs__scratch_alloc(SW, (size_t)(V1 - V0 + 1), 0, "segmentation");
     if (!seg) { st = HS_ERR_NO_MEMORY; goto out; }
 #define SEG(u, v) seg[(size_t)((v) - V0) * SW + (size_t)((u) - U0)]
     int u0 = w, u1 = -1, v0 = h, v1 = -1;
@@ -834,7 +835,7 @@ hs_status hs__preprocess_depth(const hs__depth_frame *f, const hs__pp_params *p,
     /* E: the depth of the valid pixels of the box [u0-2, u1+2] x [v0-2, v1+2]
      * (0 elsewhere, also outside the frame); stride EW, (u, v) at EI(u, v) */
     const size_t EW = (size_t)bw + 4;
-    E = hs__calloc(EW * ((size_t)bh + 4), sizeof(uint16_t), "segmentation");
+    E = hs__scratch_alloc(EW * ((size_t)bh + 4), sizeof(uint16_t), 1, "segmentation");
     if (!E) { st = HS_ERR_NO_MEMORY; goto out; }
 #define EI(u, v) ((size_t)((v) - v0 + 2) * EW + (size_t)((u) - u0 + 2))
     unsigned dmin = 65535, dmax = 0;
@@ -862,7 +863,7 @@ hs_status hs__preprocess_depth(const hs__depth_frame *f, const hs__pp_params *p,
         }
         /* 3. flying pixels: K receives the depth of the survivors (0 elsewhere,
          * same layout as E) */
-        K = hs__calloc(EW * ((size_t)bh + 4), sizeof(uint16_t), "segmentation");
+        K = hs__scratch_alloc(EW * ((size_t)bh + 4), sizeof(uint16_t), 1, "segmentation");
         if (!K) { st = HS_ERR_NO_MEMORY; goto out; }
         const ptrdiff_t ew = (ptrdiff_t)EW;
         const ptrdiff_t nb8[8] = {-ew - 1, -ew, -ew + 1, -1, 1, ew - 1, ew, ew + 1};
@@ -900,8 +901,8 @@ hs_status hs__preprocess_depth(const hs__depth_frame *f, const hs__pp_params *p,
     for (int v = v0; v <= v1; v++)
         for (int u = u0; u <= u1; u++) nc += SEG(u, v) != 0;
     if (nc == 0) EMPTY("no point is left after flying-pixel and outlier removal");
-    cand = hs__alloc(nc, sizeof(size_t), "candidates");
-    cp = hs__alloc(nc, 3 * sizeof(double), "candidates");
+    cand = hs__scratch_alloc(nc, sizeof(size_t), 0, "candidates");
+    cp = hs__scratch_alloc(nc, 3 * sizeof(double), 0, "candidates");
     if (!cand || !cp) { st = HS_ERR_NO_MEMORY; goto out; }
     nc = 0;
     for (int v = v0; v <= v1; v++)
@@ -965,8 +966,8 @@ hs_status hs__preprocess_depth(const hs__depth_frame *f, const hs__pp_params *p,
 #undef SEG
 #undef EI
 out:
-    free(seg); free(E); free(K); free(T.t); free(ax); free(ay);
-    free(cand); free(sel); free(cp);
+    hs__scratch_free(seg); hs__scratch_free(E); hs__scratch_free(K); free(T.t); free(ax); free(ay);
+    hs__scratch_free(cand); free(sel); hs__scratch_free(cp);
     if (st != HS_OK) hs__cloud_free(out);
     return st;
 }
