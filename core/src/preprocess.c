@@ -62,7 +62,7 @@
 #include <string.h>
 
 #define PLY_RADIUS 0.01
-#define WAIT_ROWS 96
+#define WAIT_ROWS 32
 #define MIN_NEIGHBOURS 4
 #define FPS_MAX_POINTS 5000
 
@@ -655,10 +655,15 @@ typedef struct {
     int any_range; /* dlo <= dhi */
 } pp_counts;
 
-/* Counts rows up to k (after waiting for them); 0 if the decode failed. */
-static int count_rows(const hs__depth_frame *f, pp_counts *c, int k) {
+/* Counts the rows up to k (after waiting for them), and past k up to
+ * k_max those already decoded; 0 if the decode failed. */
+static int count_rows_upto(const hs__depth_frame *f, pp_counts *c, int k, int k_max) {
     if (k <= c->rows) return 1;
-    if (f->wait_rows && !f->wait_rows(f->wait_ctx, k)) return 0;
+    if (f->wait_rows) {
+        int got = f->wait_rows(f->wait_ctx, k);
+        if (got < k) return 0;
+        k = got < k_max ? got : k_max;
+    }
     const int w = f->w;
     for (int v = c->rows; v < k; v++) {
         const uint16_t *row = f->depth + (size_t)v * w;
@@ -674,6 +679,7 @@ static int count_rows(const hs__depth_frame *f, pp_counts *c, int k) {
     c->rows = k;
     return 1;
 }
+static int count_rows(const hs__depth_frame *f, pp_counts *c, int k) { return count_rows_upto(f, c, k, k); }
 
 /* The errors of complete counts, recorded; 0 if none. */
 static int counts_error(const char *name, const pp_counts *c, const hs__pp_params *p) {
@@ -793,9 +799,12 @@ hs_status hs__preprocess_depth(const hs__depth_frame *f, const hs__pp_params *p,
 #define SEG(u, v) seg[(size_t)((v) - V0) * SW + (size_t)((u) - U0)]
     int u0 = w, u1 = -1, v0 = h, v1 = -1;
     for (int v = V0; v <= V1; v++) {
-        /* rows in blocks: each wait for the decoder is a sleep and a wake-up
-         * (tens of microseconds), the work on a block of rows a few */
-        if (v >= rc.rows) COUNT_TO(v + WAIT_ROWS <= V1 + 1 ? v + WAIT_ROWS : V1 + 1);
+        /* rows in blocks (each wait for the decoder is a sleep and a
+         * wake-up, tens of microseconds), and every row decoded by then */
+        if (v >= rc.rows && !count_rows_upto(f, &rc, v + WAIT_ROWS <= V1 + 1 ? v + WAIT_ROWS : V1 + 1, V1 + 1)) {
+            st = decode_failed(name);
+            goto out;
+        }
         const uint16_t *row = D + (size_t)v * w;
         const uint8_t *mrow = use_mask ? f->mask + (size_t)v * w : NULL;
         uint8_t *srow = &SEG(U0, v);

@@ -30,9 +30,10 @@ typedef struct hs__depth_frame {
     const double *keypoints; /* 75 doubles, camera frame; NULL: none */
     const int32_t *present;  /* 25 flags */
     /* NULL: every row of depth is there. Else the image is still being
-     * decoded: wait_rows(wait_ctx, k) blocks until rows 0..k-1 are, and
-     * returns 0 if the decode failed (preprocessing then stops with an
-     * error the decoder's finish replaces). */
+     * decoded: wait_rows(wait_ctx, k) blocks until rows 0..k-1 are and
+     * returns how many are (>= k), or 0 if the decode failed
+     * (preprocessing then stops with an error the decoder's finish
+     * replaces). */
     int (*wait_rows)(void *wait_ctx, int rows);
     void *wait_ctx;
 } hs__depth_frame;

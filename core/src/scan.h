@@ -75,7 +75,8 @@ hs_status hs__png_decode_mask(const void *data, size_t size, const char *name, i
  * checks above fail here) and, with threaded != 0, decodes the rows on a
  * worker thread (else, or if no thread can start, before it returns).
  * *pixels is the image, valid row by row: hs__png_rows_wait(r, k) blocks
- * until rows 0..k-1 are decoded and returns 1, or 0 if the decode failed.
+ * until rows 0..k-1 are decoded and returns how many rows are (>= k), or 0
+ * if the decode failed.
  * hs__png_finish joins the worker and frees r; it returns the decode's
  * status (its error recorded on the caller's thread) and hands the image to
  * *pixels (the caller frees it; NULL on failure, or freed if pixels is

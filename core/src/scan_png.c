@@ -291,9 +291,9 @@ int hs__png_rows_wait(hs__png_rows *r, int rows) {
         pthread_cond_wait(&r->cv, &r->mu);
     }
     r->need = 0;
-    int ok = r->rows_done >= rows && !r->failed;
+    int got = r->rows_done >= rows && !r->failed ? r->rows_done : 0;
     pthread_mutex_unlock(&r->mu);
-    return ok;
+    return got;
 }
 
 hs_status hs__png_depth_start(const void *data, size_t size, const char *name, int want_w,
