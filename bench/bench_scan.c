@@ -106,8 +106,12 @@ static void bench_frame(const char *label, const char *json_path, const char *pn
     bench_report(what, bench_median(t, g_reps), 1, "frames", 0, "-");
     hs_scan_info info;
     memset(&info, 0, sizeof info);
-    for (int threaded = 1; threaded >= 0; threaded--) {
-        hs__scan_threaded = threaded;
+    /* as shipped (a worker decodes the rows when the hand's box ends early
+     * enough), on one thread, and always with the worker */
+    const int modes[3] = {1, 0, 2};
+    const char *mode_name[3] = {"JSON + PNG + preprocess, as shipped", "one thread", "rows always decoded on a worker"};
+    for (int mi = 0; mi < 3; mi++) {
+        hs__scan_threaded = modes[mi];
         for (int r = 0; r < g_reps; r++) {
             hs_scan *sc = NULL;
             double t0 = bench_now();
@@ -116,13 +120,8 @@ static void bench_frame(const char *label, const char *json_path, const char *pn
             hs_scan_get_info(sc, &info);
             hs_scan_destroy(sc);
         }
-        if (threaded) {
-            snprintf(what, sizeof what, "[%s] hs_scan_load (JSON + PNG + preprocess, rows decoded on a worker)", label);
-            bench_report(what, bench_median(t, g_reps), 1, "frames", 5e-3, "<= 5 ms");
-        } else {
-            snprintf(what, sizeof what, "[%s] hs_scan_load, one thread (decode, then preprocess)", label);
-            bench_report(what, bench_median(t, g_reps), 1, "frames", 0, "-");
-        }
+        snprintf(what, sizeof what, "[%s] hs_scan_load (%s)", label, mode_name[mi]);
+        bench_report(what, bench_median(t, g_reps), 1, "frames", mi == 0 ? 5e-3 : 0, mi == 0 ? "<= 5 ms" : "-");
     }
     hs__scan_threaded = 1;
     printf("  [%s] points out: %zu of %zu valid pixels, checksum %016llx\n", label, npts, info.num_raw_points,

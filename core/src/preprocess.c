@@ -645,6 +645,88 @@ static int wrist_plane(const double *kp, const int32_t *present, double *wrist, 
     return 1;
 }
 
+/* What segmentation knows before any pixel: the depth range as raw values
+ * [dlo, dhi] (exactly those d with depth_min <= d * scale <= depth_max),
+ * whether keypoints or a mask segment, the keypoints' centroid, band (raw
+ * [qlo, qhi], the depth range within [min keypoint z - band, max + band])
+ * and wrist cut, and the search box [U0, U1] x [V0, V1]: the whole frame,
+ * or with keypoints the image of the box around the sphere |P - c| <=
+ * radius within the band (enlarged by a margin, so that every pixel
+ * passing the test lies inside it; U1 < U0: nothing can pass). */
+typedef struct {
+    unsigned dlo, dhi, qlo, qhi;
+    int use_kp, use_mask, cut;
+    double c[3], wr[3], wd[3];
+    int U0, U1, V0, V1;
+} pp_search;
+
+static void search_setup(const hs__depth_frame *f, const hs__pp_params *p, const double *ax, const double *ay,
+                         pp_search *S) {
+    const double scale = f->depth_scale;
+    const int w = f->w, h = f->h;
+    memset(S, 0, sizeof *S);
+    double lo_d = ceil(p->depth_min / scale), hi_d = floor(p->depth_max / scale);
+    if (lo_d < 1) lo_d = 1;
+    while (lo_d > 1 && (lo_d - 1) * scale >= p->depth_min) lo_d--;
+    while (lo_d <= 65535 && lo_d * scale < p->depth_min) lo_d++;
+    if (hi_d > 65535) hi_d = 65535;
+    while (hi_d < 65535 && (hi_d + 1) * scale <= p->depth_max) hi_d++;
+    while (hi_d >= 1 && hi_d * scale > p->depth_max) hi_d--;
+    const unsigned dlo = (unsigned)fmin(lo_d, 65536), dhi = (unsigned)fmax(hi_d, 0);
+    S->dlo = dlo;
+    S->dhi = dhi;
+    S->use_kp = f->keypoints && !f->mask && !p->keep_all;
+    S->use_mask = f->mask && !p->keep_all;
+    S->cut = S->use_kp && wrist_plane(f->keypoints, f->present, S->wr, S->wd);
+    double *c = S->c;
+    unsigned klo = 0, khi = 0;
+    if (S->use_kp) {
+        double kzmin = DBL_MAX, kzmax = -DBL_MAX;
+        int nk = 0;
+        for (int j = 0; j < HS_NUM_JOINTS; j++)
+            if (f->present[j]) {
+                hs__v3_add(c, &f->keypoints[3 * j], c);
+                kzmin = fmin(kzmin, f->keypoints[3 * j + 2]);
+                kzmax = fmax(kzmax, f->keypoints[3 * j + 2]);
+                nk++;
+            }
+        for (int k = 0; k < 3; k++) c[k] /= nk;
+        double a = fmax((kzmin - p->band) / scale, 0), b = fmin((kzmax + p->band) / scale, 65535);
+        klo = (unsigned)ceil(a);
+        khi = b < 0 ? 0 : (unsigned)floor(b);
+    }
+    S->qlo = klo > dlo ? klo : dlo;
+    S->qhi = khi < dhi ? khi : dhi;
+    S->U0 = 0; S->U1 = w - 1; S->V0 = 0; S->V1 = h - 1;
+    if (S->use_kp) {
+        const double rr = p->radius * (1 + 1e-6) + 1e-6;
+        double zl = fmax(S->qlo * scale, c[2] - rr), zh = fmin(S->qhi * scale, c[2] + rr);
+        if (S->qlo > S->qhi || !(zl <= zh) || !(zl > 0)) { S->U1 = -1; S->V1 = -1; }
+        else {
+            double xl = fmin((c[0] - rr) / zl, (c[0] - rr) / zh), xh = fmax((c[0] + rr) / zl, (c[0] + rr) / zh);
+            double yl = fmin((c[1] - rr) / zl, (c[1] - rr) / zh), yh = fmax((c[1] + rr) / zl, (c[1] + rr) / zh);
+            table_range(ax, w, xl - 1e-9 * (1 + fabs(xl)), xh + 1e-9 * (1 + fabs(xh)), &S->U0, &S->U1);
+            table_range(ay, h, yl - 1e-9 * (1 + fabs(yl)), yh + 1e-9 * (1 + fabs(yh)), &S->V0, &S->V1);
+        }
+    }
+}
+
+int hs__pp_rows_below_box(const hs__depth_frame *f, const hs__pp_params *p) {
+    double *ax = hs__alloc((size_t)f->w, sizeof(double), "tables");
+    double *ay = hs__alloc((size_t)f->h, sizeof(double), "tables");
+    int below = 0;
+    if (ax && ay) {
+        for (int u = 0; u < f->w; u++) ax[u] = (u - f->cx) / f->fx;
+        for (int v = 0; v < f->h; v++) ay[v] = (v - f->cy) / f->fy;
+        pp_search S;
+        search_setup(f, p, ax, ay, &S);
+        if (S.use_kp && S.U0 <= S.U1 && S.V0 <= S.V1) below = f->h - 1 - S.V1;
+    }
+    free(ax);
+    free(ay);
+    return below;
+}
+
 /* The counts of step 1: pixels with depth data and within the depth range,
  * over rows [0, rows). */
 typedef struct {
@@ -720,37 +802,14 @@ hs_status hs__preprocess_depth(const hs__depth_frame *f, const hs__pp_params *p,
     for (int v = 0; v < h; v++) ay[v] = (v - f->cy) / f->fy;
     const double fpix = fmin(f->fx, f->fy);
 
-    /* 1. back-projection. The depth range as integer bounds on the raw
-     * values, [dlo, dhi], exactly those d with depth_min <= d*scale <= depth_max. */
-    double lo_d = ceil(p->depth_min / scale), hi_d = floor(p->depth_max / scale);
-    if (lo_d < 1) lo_d = 1;
-    while (lo_d > 1 && (lo_d - 1) * scale >= p->depth_min) lo_d--;
-    while (lo_d <= 65535 && lo_d * scale < p->depth_min) lo_d++;
-    if (hi_d > 65535) hi_d = 65535;
-    while (hi_d < 65535 && (hi_d + 1) * scale <= p->depth_max) hi_d++;
-    while (hi_d >= 1 && hi_d * scale > p->depth_max) hi_d--;
-    const unsigned dlo = (unsigned)fmin(lo_d, 65536), dhi = (unsigned)fmax(hi_d, 0);
+    /* 1. back-projection (the depth range as raw values) and 2. the search
+     * box of segmentation */
+    pp_search S;
+    search_setup(f, p, ax, ay, &S);
+    const unsigned dlo = S.dlo, dhi = S.dhi;
 #define VALID(d) ((unsigned)(d) >= dlo && (unsigned)(d) <= dhi)
-    const int use_kp = f->keypoints && !f->mask && !p->keep_all;
-    const int use_mask = f->mask && !p->keep_all;
-    double c[3] = {0, 0, 0}, r2 = p->radius * p->radius, wr[3] = {0, 0, 0}, wd[3] = {0, 0, 0};
-    unsigned klo = 0, khi = 0;
-    const int cut = use_kp && wrist_plane(f->keypoints, f->present, wr, wd);
-    if (use_kp) {
-        double kzmin = DBL_MAX, kzmax = -DBL_MAX;
-        int nk = 0;
-        for (int j = 0; j < HS_NUM_JOINTS; j++)
-            if (f->present[j]) {
-                hs__v3_add(c, &f->keypoints[3 * j], c);
-                kzmin = fmin(kzmin, f->keypoints[3 * j + 2]);
-                kzmax = fmax(kzmax, f->keypoints[3 * j + 2]);
-                nk++;
-            }
-        for (int k = 0; k < 3; k++) c[k] /= nk;
-        double a = fmax((kzmin - p->band) / scale, 0), b = fmin((kzmax + p->band) / scale, 65535);
-        klo = (unsigned)ceil(a);
-        khi = b < 0 ? 0 : (unsigned)floor(b);
-    }
+    const int use_kp = S.use_kp, use_mask = S.use_mask, cut = S.cut;
+    const double *c = S.c, *wr = S.wr, *wd = S.wd, r2 = p->radius * p->radius;
     /* The counts over the whole frame (vectorizable), row by row as the rows
      * arrive: with a decode in progress (f->wait_rows) everything below waits
      * for the rows it reads, and the counts of the rows past the hand are
@@ -773,24 +832,9 @@ hs_status hs__preprocess_depth(const hs__depth_frame *f, const hs__pp_params *p,
         if (counts_error(name, &rc, p)) { st = HS_ERR_NUMERIC; goto out; }
     }
 
-    /* 2. segmentation, inside the search box [U0, U1] x [V0, V1]: the whole
-     * frame, or with keypoints the image of the box around the sphere
-     * |P - c| <= radius within the depth band (enlarged by a margin, so that
-     * every pixel passing the test lies inside it). */
-    int U0 = 0, U1 = w - 1, V0 = 0, V1 = h - 1;
-    const unsigned qlo = klo > dlo ? klo : dlo, qhi = khi < dhi ? khi : dhi;
-    const unsigned qspan = qhi - qlo; /* used only when qlo <= qhi */
-    if (use_kp) {
-        const double rr = p->radius * (1 + 1e-6) + 1e-6;
-        double zl = fmax(qlo * scale, c[2] - rr), zh = fmin(qhi * scale, c[2] + rr);
-        if (qlo > qhi || !(zl <= zh) || !(zl > 0)) { U1 = -1; V1 = -1; }
-        else {
-            double xl = fmin((c[0] - rr) / zl, (c[0] - rr) / zh), xh = fmax((c[0] + rr) / zl, (c[0] + rr) / zh);
-            double yl = fmin((c[1] - rr) / zl, (c[1] - rr) / zh), yh = fmax((c[1] + rr) / zl, (c[1] + rr) / zh);
-            table_range(ax, w, xl - 1e-9 * (1 + fabs(xl)), xh + 1e-9 * (1 + fabs(xh)), &U0, &U1);
-            table_range(ay, h, yl - 1e-9 * (1 + fabs(yl)), yh + 1e-9 * (1 + fabs(yh)), &V0, &V1);
-        }
-    }
+    /* 2. segmentation, inside the search box */
+    const int U0 = S.U0, U1 = S.U1, V0 = S.V0, V1 = S.V1;
+    const unsigned qlo = S.qlo, qspan = S.qhi - S.qlo; /* qspan used only when qlo <= qhi */
     if (U1 < U0 || V1 < V0) EMPTY("no pixel is left after hand segmentation");
     /* seg: the search box, row stride SW; (u, v) at SEG(u, v) */
     const size_t SW = (size_t)(U1 - U0 + 1);

@@ -42,6 +42,11 @@ typedef struct hs__depth_frame {
  * 3 pixel footprints + 2 depth quanta + 2 mm of sensor noise. */
 double hs__pp_jump_threshold(double z, double f, double depth_scale);
 
+/* Rows of the image below segmentation's search box: with keypoints (no
+ * mask, not keep_all), the image rows past the box around the keypoint
+ * sphere; 0 otherwise. Needs no pixels (f->depth may be NULL). */
+int hs__pp_rows_below_box(const hs__depth_frame *f, const hs__pp_params *p);
+
 /* Depth image to points + normals. *num_raw receives the number of pixels
  * with non-zero depth. HS_ERR_NUMERIC "empty frame" if nothing is left. */
 hs_status hs__preprocess_depth(const hs__depth_frame *f, const hs__pp_params *p, const char *name,

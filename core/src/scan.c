@@ -153,15 +153,23 @@ hs_status hs__scan_build(hs__scan_meta *meta, const char *name, const void *dept
         st = hs__preprocess_cloud(&raw, kp, kp_present, &pp, ply_name, &pts);
         if (st != HS_OK) goto fail;
     } else {
-        /* The rows decode on a worker while the mask decodes here and
-         * preprocessing works on the rows already there (a frame's load is
-         * mostly inflate, and the hand's rows end before the image does). */
+        /* The rows decode on a worker while a mask decodes here, or while
+         * preprocessing works on the rows already there when the hand's
+         * search box ends well above the image's bottom (a frame's load is
+         * mostly inflate: the rows below the box decode during the rest of
+         * preprocessing; when the box reaches the bottom, a second thread
+         * costs more than it overlaps: measured over 40 synthetic frames). */
+        hs__depth_frame probe = {meta->width, meta->height, NULL, NULL, meta->fx, meta->fy, meta->cx, meta->cy,
+                                 meta->depth_scale, kp, kp_present, NULL, NULL};
+        const int threaded = hs__scan_threaded == 2 ||
+                             (hs__scan_threaded == 1 &&
+                              (size_t)meta->width * (size_t)meta->height >= HS__SCAN_THREADED_PIXELS &&
+                              (mask_png || hs__pp_rows_below_box(&probe, &pp) >= meta->height / 4));
         int w = 0, h = 0;
         const uint16_t *rows_px = NULL;
         hs__png_rows *rows = NULL;
-        st = hs__png_depth_start(depth_png, depth_size, depth_name, meta->width, meta->height,
-                                 hs__scan_threaded && (size_t)meta->width * (size_t)meta->height >= HS__SCAN_THREADED_PIXELS,
-                                 &rows, &rows_px, &w, &h);
+        st = hs__png_depth_start(depth_png, depth_size, depth_name, meta->width, meta->height, threaded, &rows,
+                                 &rows_px, &w, &h);
         if (st != HS_OK) goto fail;
         depth_bytes = sizeof(uint16_t) * (size_t)w * (size_t)h;
         if (mask_png)

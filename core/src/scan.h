@@ -23,10 +23,11 @@ extern "C" {
  * allocation that depends on them. */
 #define HS__SCAN_MAX_DIM 8192                       /* image width / height */
 /* Depth images of at least this many pixels decode on a worker thread
- * while preprocessing starts (smaller ones: a thread costs more than it
- * saves). */
+ * while preprocessing starts, if that overlaps enough (scan.c; smaller
+ * images: a thread costs more than it saves). */
 #define HS__SCAN_THREADED_PIXELS 65536
-/* 0: never (bench_scan's one-thread comparison); 1 by default. */
+/* 1 (default): as above; 0: never (bench_scan's one-thread comparison);
+ * 2: always (tests of the threaded path). */
 extern int hs__scan_threaded;
 #define HS__SCAN_MAX_JSON_BYTES (16u << 20)          /* sidecar file */
 #define HS__SCAN_MAX_PNG_BYTES (256u << 20)          /* PNG file */

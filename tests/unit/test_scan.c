@@ -1238,8 +1238,10 @@ static void test_synth_frame_matches_reference(void) {
 /* A synthetic 640x480 frame loaded through hs__scan_load_memory (its rows
  * decode on a worker while preprocessing starts) gives exactly what the
  * decode-then-preprocess path gives; a cut or corrupted file fails there
- * with the message the plain decode gives. */
+ * with the message the plain decode gives. (The loads are forced through
+ * the worker: by default it runs only when it overlaps enough.) */
 static void test_threaded_decode(void) {
+    hs__scan_threaded = 2; /* every load below through the worker */
     char folder[600];
     snprintf(folder, sizeof folder, "%s/synth_threaded", g_dir);
     hs_synth_options so = tu_synth_options(1, 3);
@@ -1323,6 +1325,7 @@ static void test_threaded_decode(void) {
         hs__scan_meta_free(&meta);
         free(img); free(js); free(pb);
     }
+    hs__scan_threaded = 1;
 }
 
 /* ---- PLY ------------------------------------------------------------------------ */
