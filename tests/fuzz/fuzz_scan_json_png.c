@@ -3,10 +3,12 @@
  * (+ mask) path. Input layout: JSON text, a NUL byte, depth PNG bytes, and
  * optionally another NUL-free marker "\0MASK\0" followed by mask PNG bytes.
  * Without a NUL the whole input is the JSON. Also feeds the whole input to
- * the PNG decoders directly.
+ * the PNG decoders directly, and loads every input twice, decoding the
+ * rows on the calling thread and on a worker: a difference aborts.
  */
 #include "scan.h"
 
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -35,13 +37,33 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
     memset(&opt, 0, sizeof opt);
     opt.size = sizeof opt;
     opt.max_points = 64;
-    hs_scan *s = NULL;
-    if (hs__scan_load_memory((const char *)data, jn, png, pn, mask, mn, &opt, &s) == HS_OK) {
-        size_t n = hs_scan_num_points(s);
-        double *p = malloc(sizeof(double) * 3 * (n ? n : 1));
-        hs_scan_get_points(s, p, 3 * n, p, 3 * n);
-        free(p);
-        hs_scan_destroy(s);
+    /* Differential: decoded on this thread, then with the rows decoded on a
+     * worker while preprocessing runs. Both must give the same status, the
+     * same message and the same points, bit for bit. */
+    hs_status st[2];
+    char msg[2][512];
+    size_t n[2] = {0, 0};
+    double *pts[2] = {NULL, NULL};
+    for (int pass = 0; pass < 2; pass++) {
+        hs__scan_threaded = pass ? 2 : 0;
+        hs_scan *s = NULL;
+        st[pass] = hs__scan_load_memory((const char *)data, jn, png, pn, mask, mn, &opt, &s);
+        snprintf(msg[pass], sizeof msg[pass], "%s", st[pass] == HS_OK ? "" : hs_last_error());
+        if (st[pass] == HS_OK) {
+            n[pass] = hs_scan_num_points(s);
+            pts[pass] = malloc(sizeof(double) * 6 * (n[pass] ? n[pass] : 1));
+            hs_scan_get_points(s, pts[pass], 3 * n[pass], pts[pass] + 3 * n[pass], 3 * n[pass]);
+            hs_scan_destroy(s);
+        }
     }
+    hs__scan_threaded = 1;
+    if (st[0] != st[1] || strcmp(msg[0], msg[1]) != 0 || n[0] != n[1] ||
+        (n[0] && memcmp(pts[0], pts[1], sizeof(double) * 6 * n[0]) != 0)) {
+        fprintf(stderr, "threaded load differs: status %d \"%s\" (%zu points) vs %d \"%s\" (%zu points)\n",
+                (int)st[0], msg[0], n[0], (int)st[1], msg[1], n[1]);
+        abort();
+    }
+    free(pts[0]);
+    free(pts[1]);
     return 0;
 }
