@@ -58,6 +58,7 @@
 #include "scratch.h"
 
 #include <float.h>
+#include <pthread.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -429,7 +430,11 @@ out:
     return st;
 }
 
-hs_status hs__pp_subsample(const double *P, size_t n, size_t m, size_t *sel, size_t *count) {
+/* hs__pp_subsample; before_fps (if not NULL) is called with the voxel
+ * cells' points just before farthest-point sampling runs on them (not
+ * called when it does not run: few points, or m > FPS_MAX_POINTS). */
+static hs_status subsample(const double *P, size_t n, size_t m, size_t *sel, size_t *count,
+                           void (*before_fps)(void *ctx, const size_t *rep, size_t occ), void *ctx) {
     *count = 0;
     if (n <= m) {
         for (size_t i = 0; i < n; i++) sel[i] = i;
@@ -509,6 +514,7 @@ hs_status hs__pp_subsample(const double *P, size_t n, size_t m, size_t *sel, siz
         memcpy(sel, rep, k * sizeof(size_t));
         *count = k;
     } else {
+        if (before_fps) before_fps(ctx, rep, occ);
         st = fps(P, rep, occ, hsel, m, sel);
         if (st != HS_OK) goto out;
         *count = m;
@@ -527,6 +533,10 @@ out:
     hs__scratch_free(repd);
     hs__scratch_free(taken);
     return st;
+}
+
+hs_status hs__pp_subsample(const double *P, size_t n, size_t m, size_t *sel, size_t *count) {
+    return subsample(P, n, m, sel, count, NULL, NULL);
 }
 
 /* ---- image frames ---------------------------------------------------------- */
@@ -727,6 +737,73 @@ int hs__pp_rows_below_box(const hs__depth_frame *f, const hs__pp_params *p) {
     return below;
 }
 
+/* Step 6 for an image frame: the normal at candidate ci, from the valid
+ * pixels of its 5x5 window continuous with the centre (tau for the
+ * 8-neighbours, 2 tau for the outer ring). */
+typedef struct {
+    const uint16_t *E;
+    size_t EW;
+    int u0, v0, w;
+    const size_t *cand;
+    const double *cp, *ax, *ay;
+    double scale;
+    cont_tab *T; /* filled lazily: one thread at a time */
+} nrm_ctx;
+
+static void depth_normal(const nrm_ctx *c, size_t ci, double *n) {
+    const size_t i = c->cand[ci];
+    const double *P = &c->cp[3 * ci];
+    const int u = (int)(i % (size_t)c->w), v = (int)(i / (size_t)c->w);
+    const size_t e = (size_t)(v - c->v0 + 2) * c->EW + (size_t)(u - c->u0 + 2);
+    const unsigned d = c->E[e];
+    const int32_t *t = cont_get(c->T, d);
+    pca_acc acc;
+    memset(&acc, 0, sizeof acc);
+    for (int dv = -2; dv <= 2; dv++) {
+        int vv = v + dv;
+        const uint16_t *er = &c->E[e + (ptrdiff_t)dv * (ptrdiff_t)c->EW];
+        for (int du = -2; du <= 2; du++) {
+            unsigned dn = er[du];
+            int ring = abs(du) > abs(dv) ? abs(du) : abs(dv);
+            const int32_t lo = t[ring == 2 ? 2 : 0], hi = t[ring == 2 ? 3 : 1];
+            if (!CONT(dn, d, lo, hi)) continue;
+            int uu = u + du;
+            double zn = dn * c->scale;
+            double q[3] = {c->ax[uu] * zn - P[0], c->ay[vv] * zn - P[1], zn - P[2]};
+            pca_add(&acc, q);
+        }
+    }
+    pca_normal(&acc, P, n);
+}
+
+/* While farthest-point sampling picks among the voxel cells' points, a
+ * second thread computes the normals of all of them (~10 % more than are
+ * kept, in parallel instead of after). */
+typedef struct {
+    nrm_ctx nc;
+    size_t *rep;  /* the cells' points (candidate indices), copied */
+    double *nrm;  /* 3 per cell */
+    size_t occ;
+    int running;  /* the thread was started (join it) */
+    pthread_t thread;
+} nrm_job;
+
+static void *nrm_job_run(void *arg) {
+    nrm_job *j = arg;
+    for (size_t k = 0; k < j->occ; k++) depth_normal(&j->nc, j->rep[k], &j->nrm[3 * k]);
+    return NULL;
+}
+
+static void nrm_job_start(void *arg, const size_t *rep, size_t occ) {
+    nrm_job *j = arg;
+    j->rep = hs__scratch_alloc(occ, sizeof(size_t), 0, "normals");
+    j->nrm = hs__scratch_alloc(occ, 3 * sizeof(double), 0, "normals");
+    if (!j->rep || !j->nrm) return; /* the normals are then computed after */
+    memcpy(j->rep, rep, occ * sizeof(size_t));
+    j->occ = occ;
+    j->running = pthread_create(&j->thread, NULL, nrm_job_run, j) == 0;
+}
+
 /* The counts of step 1: pixels with depth data and within the depth range,
  * over rows [0, rows). */
 typedef struct {
@@ -797,6 +874,8 @@ hs_status hs__preprocess_depth(const hs__depth_frame *f, const hs__pp_params *p,
     double *ay = hs__alloc((size_t)h, sizeof(double), "tables");
     size_t *cand = NULL, *sel = NULL;
     double *cp = NULL;
+    nrm_job job;
+    memset(&job, 0, sizeof job);
     if (!ax || !ay) { st = HS_ERR_NO_MEMORY; goto out; }
     for (int u = 0; u < w; u++) ax[u] = (u - f->cx) / f->fx;
     for (int v = 0; v < h; v++) ay[v] = (v - f->cy) / f->fy;
@@ -975,7 +1054,13 @@ hs_status hs__preprocess_depth(const hs__depth_frame *f, const hs__pp_params *p,
     size_t ns = 0;
     sel = hs__alloc(nc < m ? nc : m, sizeof(size_t), "subsample");
     if (!sel) { st = HS_ERR_NO_MEMORY; goto out; }
-    st = hs__pp_subsample(cp, nc, m, sel, &ns);
+    const nrm_ctx nctx = {E, EW, u0, v0, w, cand, cp, ax, ay, scale, &T};
+    job.nc = nctx;
+    st = subsample(cp, nc, m, sel, &ns, nrm_job_start, &job);
+    if (job.running) {
+        pthread_join(job.thread, NULL);
+        job.running = 0;
+    }
     if (st != HS_OK) goto out;
 
     out->xyz = hs__alloc(ns, 3 * sizeof(double), "scan points");
@@ -983,34 +1068,16 @@ hs_status hs__preprocess_depth(const hs__depth_frame *f, const hs__pp_params *p,
     if (!out->xyz || !out->nrm) { st = HS_ERR_NO_MEMORY; goto out; }
     out->n = ns;
 
-    /* 6. normals: the valid pixels of the 5x5 window continuous with the
-     * centre (tau for the 8-neighbours, 2 tau for the outer ring) */
+    /* 6. normals: from the second thread's, else here */
+    uint32_t *cell_of = job.occ ? hs__scratch_alloc(nc, sizeof(uint32_t), 1, "normals") : NULL;
+    if (cell_of)
+        for (size_t k = 0; k < job.occ; k++) cell_of[job.rep[k]] = (uint32_t)k + 1;
     for (size_t k = 0; k < ns; k++) {
-        size_t ci = sel[k], i = cand[ci];
-        const double *P = &cp[3 * ci];
-        memcpy(&out->xyz[3 * k], P, 3 * sizeof(double));
-        int u = (int)(i % (size_t)w), v = (int)(i / (size_t)w);
-        size_t e = EI(u, v);
-        unsigned d = E[e];
-        const int32_t *t = cont_get(&T, d);
-        pca_acc acc;
-        memset(&acc, 0, sizeof acc);
-        for (int dv = -2; dv <= 2; dv++) {
-            int vv = v + dv;
-            const uint16_t *er = &E[e + (ptrdiff_t)dv * (ptrdiff_t)EW];
-            for (int du = -2; du <= 2; du++) {
-                unsigned dn = er[du];
-                int ring = abs(du) > abs(dv) ? abs(du) : abs(dv);
-                const int32_t lo = t[ring == 2 ? 2 : 0], hi = t[ring == 2 ? 3 : 1];
-                if (!CONT(dn, d, lo, hi)) continue;
-                int uu = u + du;
-                double zn = dn * scale;
-                double q[3] = {ax[uu] * zn - P[0], ay[vv] * zn - P[1], zn - P[2]};
-                pca_add(&acc, q);
-            }
-        }
-        pca_normal(&acc, P, &out->nrm[3 * k]);
+        memcpy(&out->xyz[3 * k], &cp[3 * sel[k]], 3 * sizeof(double));
+        if (cell_of && cell_of[sel[k]]) memcpy(&out->nrm[3 * k], &job.nrm[3 * (cell_of[sel[k]] - 1)], 3 * sizeof(double));
+        else depth_normal(&nctx, sel[k], &out->nrm[3 * k]);
     }
+    hs__scratch_free(cell_of);
     COUNT_TO(h); /* the rows past the hand */
     *num_raw = rc.raw;
 #undef COUNT_TO
@@ -1021,6 +1088,7 @@ hs_status hs__preprocess_depth(const hs__depth_frame *f, const hs__pp_params *p,
 out:
     hs__scratch_free(seg); hs__scratch_free(E); hs__scratch_free(K); free(T.t); free(ax); free(ay);
     hs__scratch_free(cand); free(sel); hs__scratch_free(cp);
+    hs__scratch_free(job.rep); hs__scratch_free(job.nrm);
     if (st != HS_OK) hs__cloud_free(out);
     return st;
 }
