@@ -14,6 +14,10 @@
  * summarized by a checksum of its points and normals (determinism check).
  *
  *   build/bench_scan [--quick] [--reps N] [--only blob|synth]
+ *   build/bench_scan --population S F [--reps N]
+ *
+ * --population: the distribution of the load time over S x F fresh
+ * synthetic frames (bench_population below) instead of the frames above.
  */
 #include "bench_util.h"
 #include "preprocess.h"
@@ -272,15 +276,78 @@ static void bench_synth(void) {
     rm_tree(dir);
 }
 
+static int cmp_double(const void *a, const void *b) {
+    double x = *(const double *)a, y = *(const double *)b;
+    return x < y ? -1 : x > y;
+}
+
+/* --population S F: S subjects x F frames (fresh subjects, index 7000 on),
+ * each frame loaded g_reps times as shipped and on one thread, frame by
+ * frame in turn (so both see the same minute); the distribution over the
+ * frames of the per-frame medians. One frame's figure says little: the
+ * hand's size and where its box ends move the load by a third. */
+static void bench_population(int S, int F) {
+    char dir[] = "/tmp/hs_bench_pop_XXXXXX";
+    if (!mkdtemp(dir)) exit(1);
+    char folder[300];
+    snprintf(folder, sizeof folder, "%s/ds", dir);
+    hs_synth_options so;
+    memset(&so, 0, sizeof so);
+    so.size = sizeof so;
+    so.subjects = S;
+    so.frames_per_subject = F;
+    so.first_subject = 7000;
+    if (hs_synth_dataset(folder, &so, NULL, NULL) != HS_OK) { fprintf(stderr, "%s\n", hs_last_error()); exit(1); }
+    const int n = S * F;
+    double *med[2] = {malloc(sizeof(double) * n), malloc(sizeof(double) * n)};
+    double *t = malloc(sizeof(double) * g_reps);
+    for (int k = 0; k < n; k++) {
+        char json_path[400];
+        snprintf(json_path, sizeof json_path, "%s/subject_%03d/frame_%02d.json", folder, 7000 + k / F, k % F);
+        for (int mi = 0; mi < 2; mi++) {
+            hs__scan_threaded = mi == 0 ? 1 : 0;
+            for (int r = 0; r < g_reps; r++) {
+                hs_scan *sc = NULL;
+                double t0 = bench_now();
+                if (hs_scan_load(json_path, NULL, &sc) != HS_OK) { fprintf(stderr, "%s\n", hs_last_error()); exit(1); }
+                t[r] = bench_now() - t0;
+                hs_scan_destroy(sc);
+            }
+            med[mi][k] = bench_median(t, g_reps);
+        }
+    }
+    hs__scan_threaded = 1;
+    for (int mi = 0; mi < 2; mi++) {
+        int within = 0;
+        for (int k = 0; k < n; k++) within += med[mi][k] <= 5e-3;
+        qsort(med[mi], (size_t)n, sizeof(double), cmp_double);
+        printf("  [population %d frames] hs_scan_load %-11s per-frame medians: median %.2f ms, p90 %.2f ms, worst %.2f ms; "
+               "%d of %d frames <= 5 ms %s\n",
+               n, mi == 0 ? "as shipped," : "one thread,", 1e3 * med[mi][n / 2], 1e3 * med[mi][(9 * n) / 10 < n ? (9 * n) / 10 : n - 1],
+               1e3 * med[mi][n - 1], within, n, mi == 0 ? (1e3 * med[mi][n / 2] <= 5 ? "(target: median <= 5 ms MET)" : "(target: median <= 5 ms MISSED)") : "");
+    }
+    free(med[0]); free(med[1]); free(t);
+    rm_tree(dir);
+}
+
 int main(int argc, char **argv) {
     const char *only = NULL;
+    int pop_s = 0, pop_f = 0;
     for (int i = 1; i < argc; i++) {
         if (!strcmp(argv[i], "--quick")) g_reps = 5;
         else if (!strcmp(argv[i], "--reps") && i + 1 < argc) g_reps = atoi(argv[++i]);
         else if (!strcmp(argv[i], "--only") && i + 1 < argc) only = argv[++i];
+        else if (!strcmp(argv[i], "--population") && i + 2 < argc) {
+            pop_s = atoi(argv[++i]);
+            pop_f = atoi(argv[++i]);
+        }
     }
     if (g_reps < 1) g_reps = 1;
     bench_print_machine("bench_scan");
+    if (pop_s > 0 && pop_f > 0) {
+        bench_population(pop_s, pop_f);
+        return 0;
+    }
     if (!only || !strcmp(only, "blob")) bench_blob();
     if (!only || !strcmp(only, "synth")) bench_synth();
     return 0;
