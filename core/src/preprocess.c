@@ -802,6 +802,7 @@ static void nrm_job_start(void *arg, const size_t *rep, size_t occ) {
     memcpy(j->rep, rep, occ * sizeof(size_t));
     j->occ = occ;
     j->running = pthread_create(&j->thread, NULL, nrm_job_run, j) == 0;
+    if (!j->running) j->occ = 0; /* none computed: the caller computes them */
 }
 
 /* The counts of step 1: pixels with depth data and within the depth range,
@@ -1056,7 +1057,7 @@ hs_status hs__preprocess_depth(const hs__depth_frame *f, const hs__pp_params *p,
     if (!sel) { st = HS_ERR_NO_MEMORY; goto out; }
     const nrm_ctx nctx = {E, EW, u0, v0, w, cand, cp, ax, ay, scale, &T};
     job.nc = nctx;
-    st = subsample(cp, nc, m, sel, &ns, nrm_job_start, &job);
+    st = subsample(cp, nc, m, sel, &ns, hs__scan_threaded ? nrm_job_start : NULL, &job);
     if (job.running) {
         pthread_join(job.thread, NULL);
         job.running = 0;

@@ -26,8 +26,9 @@ extern "C" {
  * while preprocessing starts, if that overlaps enough (scan.c; smaller
  * images: a thread costs more than it saves). */
 #define HS__SCAN_THREADED_PIXELS 65536
-/* 1 (default): as above; 0: never (bench_scan's one-thread comparison);
- * 2: always (tests of the threaded path). */
+/* 1 (default): as above; 0: never, nor preprocessing's normals thread
+ * (bench_scan's one-thread comparison); 2: always (tests of the threaded
+ * path). */
 extern int hs__scan_threaded;
 #define HS__SCAN_MAX_JSON_BYTES (16u << 20)          /* sidecar file */
 #define HS__SCAN_MAX_PNG_BYTES (256u << 20)          /* PNG file */

@@ -1269,7 +1269,9 @@ static void test_threaded_decode(void) {
         size_t raw = 0;
         CHECK_OK(hs__preprocess_depth(&f, &pp_, "memory.png", &ref, &raw));
         hs_scan *s = NULL;
+        hs__scan_threaded = fi == 2 ? 0 : 2; /* the last frame all on this thread (normals too) */
         CHECK_OK(hs__scan_load_memory((const char *)js, jn, pb, pn, NULL, 0, NULL, &s));
+        hs__scan_threaded = 2;
         if (s) {
             size_t n = hs_scan_num_points(s);
             hs_scan_info info;
