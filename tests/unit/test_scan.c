@@ -1315,6 +1315,42 @@ static void test_threaded_decode(void) {
                 free(copy);
             }
             CHECKF(bad == 0, "%d of %d cut files: threaded load differs or succeeds", bad, tried);
+            /* with a mask (decoded on this thread while the worker decodes
+             * the depth), both ways the same points; a cut mask the same error */
+            uint8_t *mk = calloc((size_t)w * h, 1);
+            for (int v = h / 4; v < 3 * h / 4; v++)
+                for (int u = w / 4; u < 3 * w / 4; u++) mk[(size_t)v * w + u] = 255;
+            write_png("threaded_mask.png", w, h, 8, PNG_COLOR_TYPE_GRAY, mk);
+            size_t mn = 0;
+            unsigned char *mb = read_all("threaded_mask.png", &mn);
+            for (int cutm = 0; cutm < 2; cutm++) {
+                size_t ml = cutm ? mn / 2 : mn;
+                hs_status sm[2];
+                char mm[2][512];
+                size_t nm[2] = {0, 0};
+                double *pm[2] = {NULL, NULL};
+                for (int mode = 0; mode < 2; mode++) {
+                    hs__scan_threaded = mode ? 2 : 0;
+                    hs_scan *t = NULL;
+                    sm[mode] = hs__scan_load_memory((const char *)js, jn, pb, pn, mb, ml, NULL, &t);
+                    snprintf(mm[mode], sizeof mm[mode], "%s", sm[mode] == HS_OK ? "" : hs_last_error());
+                    if (t) {
+                        nm[mode] = hs_scan_num_points(t);
+                        pm[mode] = malloc(sizeof(double) * 3 * (nm[mode] + 1));
+                        CHECK_OK(hs_scan_get_points(t, pm[mode], 3 * nm[mode], NULL, 0));
+                        hs_scan_destroy(t);
+                    }
+                }
+                hs__scan_threaded = 2;
+                CHECKF(sm[0] == sm[1] && strcmp(mm[0], mm[1]) == 0 && nm[0] == nm[1] &&
+                           (nm[0] == 0 || memcmp(pm[0], pm[1], sizeof(double) * 3 * nm[0]) == 0),
+                       "mask%s: one thread %d \"%s\" (%zu points), worker %d \"%s\" (%zu points)",
+                       cutm ? " cut" : "", (int)sm[0], mm[0], nm[0], (int)sm[1], mm[1], nm[1]);
+                if (cutm) CHECKF(sm[1] != HS_OK && strstr(mm[1], "memory_mask.png"), "cut mask: \"%s\"", mm[1]);
+                else CHECKF(sm[1] == HS_OK && nm[1] > 0, "mask: status %d, %zu points", (int)sm[1], nm[1]);
+                free(pm[0]); free(pm[1]);
+            }
+            free(mb); free(mk);
             /* a flipped byte in the middle of the image data: the CRC */
             unsigned char *copy = malloc(pn);
             memcpy(copy, pb, pn);
