@@ -114,6 +114,9 @@ if(HS_BUILD_TESTS)
     target_include_directories(${name} PRIVATE ${CMAKE_SOURCE_DIR}/tests/unit)
     target_link_libraries(${name} PRIVATE handshape_internal)
     add_test(NAME ${name} COMMAND ${name} WORKING_DIRECTORY ${CMAKE_SOURCE_DIR})
+    # a hang is a failure, well inside CI's limit (the slowest test takes
+    # ~35 s under ASan)
+    set_tests_properties(${name} PROPERTIES TIMEOUT 900)
   endforeach()
   # The public ABI: only hs_* symbols are exported from libhandshape.so.
   add_test(NAME exported_symbols

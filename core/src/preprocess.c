@@ -676,7 +676,13 @@ static void search_setup(const hs__depth_frame *f, const hs__pp_params *p, const
     const int w = f->w, h = f->h;
     memset(S, 0, sizeof *S);
     double lo_d = ceil(p->depth_min / scale), hi_d = floor(p->depth_max / scale);
-    if (lo_d < 1) lo_d = 1;
+    /* into [1, 65536] and [0, 65535] first: beyond 2^53 a step of 1 is lost
+     * to rounding and the loops below would never end (a sidecar's tiny
+     * depth_scale; found by fuzz_scan_json_png) */
+    if (!(lo_d >= 1)) lo_d = 1;
+    if (lo_d > 65536) lo_d = 65536;
+    if (!(hi_d <= 65535)) hi_d = 65535;
+    if (hi_d < 0) hi_d = 0;
     while (lo_d > 1 && (lo_d - 1) * scale >= p->depth_min) lo_d--;
     while (lo_d <= 65535 && lo_d * scale < p->depth_min) lo_d++;
     if (hi_d > 65535) hi_d = 65535;

@@ -439,7 +439,10 @@ static hs_status hs__preprocess_depth(const hs__depth_frame *f, const hs__pp_par
     /* 1. back-projection. The depth range as integer bounds on the raw
      * values, [dlo, dhi], exactly those d with depth_min <= d*scale <= depth_max. */
     double lo_d = ceil(p->depth_min / scale), hi_d = floor(p->depth_max / scale);
-    if (lo_d < 1) lo_d = 1;
+    if (!(lo_d >= 1)) lo_d = 1;
+    if (lo_d > 65536) lo_d = 65536;
+    if (!(hi_d <= 65535)) hi_d = 65535;
+    if (hi_d < 0) hi_d = 0;
     while (lo_d > 1 && (lo_d - 1) * scale >= p->depth_min) lo_d--;
     while (lo_d <= 65535 && lo_d * scale < p->depth_min) lo_d++;
     if (hi_d > 65535) hi_d = 65535;
@@ -1640,6 +1643,19 @@ static void test_png_malformed(void) {
     write_depth("dots.png", w, h, dots);
     write_sidecar("dots.json", w, h, 20, 20, 8, 6, "right", NULL);
     CHECK_FAIL(hs_scan_load(path_in("dots.json"), NULL, &s), HS_ERR_NUMERIC, "dots.png", "empty frame");
+    /* a tiny depth_scale (1e-72 m per unit): every depth is far below the
+     * range, an empty frame, not a hang (the range's integer bounds once
+     * looped forever above 2^53; found by fuzz_scan_json_png) */
+    uint16_t *tiny = plane_image(w, h, 500);
+    write_depth("tiny.png", w, h, tiny);
+    char tj[600];
+    snprintf(tj, sizeof tj,
+             "{\"format\": \"handshape.scan/1\", \"intrinsics\": {\"width\": %d, \"height\": %d, \"fx\": 20, "
+             "\"fy\": 20, \"cx\": 8, \"cy\": 6}, \"depth_scale\": 1e-72, \"hand\": \"right\", \"subject\": \"t\"}",
+             w, h);
+    write_text("tiny.json", tj);
+    CHECK_FAIL(hs_scan_load(path_in("tiny.json"), NULL, &s), HS_ERR_NUMERIC, "tiny.png", "empty frame");
+    free(tiny);
     free(dots); free(farimg); free(zero);
     free(d); free(huge); free(img);
 }
