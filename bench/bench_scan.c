@@ -217,18 +217,25 @@ static void rm_tree(const char *dir) {
     if (system(cmd) != 0) fprintf(stderr, "could not remove %s\n", dir);
 }
 
-static void bench_synth(void) {
-    char dir[] = "/tmp/hs_bench_synth_XXXXXX";
+/* A synthetic dataset of S subjects x F frames (the first subject index
+ * first) in a new temp folder: *dir gets the folder to remove, folder the
+ * dataset inside it. */
+static void synth_into(char *dir, char *folder, size_t folder_size, int S, int F, int first) {
     if (!mkdtemp(dir)) exit(1);
-    char folder[300];
-    snprintf(folder, sizeof folder, "%s/ds", dir);
+    snprintf(folder, folder_size, "%s/ds", dir);
     hs_synth_options so;
     memset(&so, 0, sizeof so);
     so.size = sizeof so;
-    so.subjects = 1;
-    so.frames_per_subject = 3;
-    double t0 = bench_now();
+    so.subjects = S;
+    so.frames_per_subject = F;
+    so.first_subject = first;
     if (hs_synth_dataset(folder, &so, NULL, NULL) != HS_OK) { fprintf(stderr, "%s\n", hs_last_error()); exit(1); }
+}
+
+static void bench_synth(void) {
+    char dir[] = "/tmp/hs_bench_synth_XXXXXX", folder[300];
+    double t0 = bench_now();
+    synth_into(dir, folder, sizeof folder, 1, 3, 0);
     printf("  [synth] generated 1 subject x 3 frames in %.0f ms (%s)\n", 1e3 * (bench_now() - t0), folder);
     uint16_t *first = NULL;
     int fw = 0, fh = 0;
@@ -287,17 +294,8 @@ static int cmp_double(const void *a, const void *b) {
  * frames of the per-frame medians. One frame's figure says little: the
  * hand's size and where its box ends move the load by a third. */
 static void bench_population(int S, int F) {
-    char dir[] = "/tmp/hs_bench_pop_XXXXXX";
-    if (!mkdtemp(dir)) exit(1);
-    char folder[300];
-    snprintf(folder, sizeof folder, "%s/ds", dir);
-    hs_synth_options so;
-    memset(&so, 0, sizeof so);
-    so.size = sizeof so;
-    so.subjects = S;
-    so.frames_per_subject = F;
-    so.first_subject = 7000;
-    if (hs_synth_dataset(folder, &so, NULL, NULL) != HS_OK) { fprintf(stderr, "%s\n", hs_last_error()); exit(1); }
+    char dir[] = "/tmp/hs_bench_pop_XXXXXX", folder[300];
+    synth_into(dir, folder, sizeof folder, S, F, 7000);
     const int n = S * F;
     double *med[2] = {malloc(sizeof(double) * n), malloc(sizeof(double) * n)};
     double *t = malloc(sizeof(double) * g_reps);

@@ -1207,6 +1207,22 @@ static void test_subsample_matches_reference(void) {
     }
 }
 
+/* Frame fi of subject_000 of a synthetic dataset: the sidecar and PNG
+ * bytes (the caller frees them), the parsed sidecar (hs__scan_meta_free),
+ * and the depth image decoded on this thread (png_name names it). */
+static void read_synth_frame(const char *folder, int fi, const char *png_name, unsigned char **js, size_t *jn,
+                             unsigned char **pb, size_t *pn, hs__scan_meta *meta, uint16_t **img, int *w,
+                             int *h) {
+    char jp[700], pp[700];
+    snprintf(jp, sizeof jp, "%s/subject_000/frame_%02d.json", folder, fi);
+    snprintf(pp, sizeof pp, "%s/subject_000/frame_%02d.png", folder, fi);
+    CHECK_OK(hs__read_file(jp, 1 << 26, js, jn));
+    CHECK_OK(hs__read_file(pp, 1 << 28, pb, pn));
+    memset(meta, 0, sizeof *meta);
+    CHECK_OK(hs__scan_parse_json_memory((const char *)*js, *jn, "frame.json", meta));
+    CHECK_OK(hs__png_decode_depth(*pb, *pn, png_name, meta->width, meta->height, img, w, h));
+}
+
 /* A frame of the synthetic generator, through both implementations. */
 static void test_synth_frame_matches_reference(void) {
     char folder[600];
@@ -1214,19 +1230,12 @@ static void test_synth_frame_matches_reference(void) {
     hs_synth_options so = tu_synth_options(1, 2);
     CHECK_OK(hs_synth_dataset(folder, &so, NULL, NULL));
     for (int fi = 0; fi < 2; fi++) {
-        char jp[700], pp[700];
-        snprintf(jp, sizeof jp, "%s/subject_000/frame_%02d.json", folder, fi);
-        snprintf(pp, sizeof pp, "%s/subject_000/frame_%02d.png", folder, fi);
         unsigned char *js = NULL, *pb = NULL;
         size_t jn = 0, pn = 0;
-        CHECK_OK(hs__read_file(jp, 1 << 26, &js, &jn));
-        CHECK_OK(hs__read_file(pp, 1 << 28, &pb, &pn));
         hs__scan_meta meta;
-        memset(&meta, 0, sizeof meta);
-        CHECK_OK(hs__scan_parse_json_memory((const char *)js, jn, "frame.json", &meta));
         uint16_t *img = NULL;
         int w = 0, h = 0;
-        CHECK_OK(hs__png_decode_depth(pb, pn, "frame.png", meta.width, meta.height, &img, &w, &h));
+        read_synth_frame(folder, fi, "frame.png", &js, &jn, &pb, &pn, &meta, &img, &w, &h);
         hs__depth_frame f = {w, h, img, NULL, meta.fx, meta.fy, meta.cx, meta.cy, meta.depth_scale,
                              meta.has_keypoints ? meta.keypoints : NULL, meta.kp_present, NULL, NULL};
         hs_scan_options o = opts(0, 0);
@@ -1250,20 +1259,13 @@ static void test_threaded_decode(void) {
     hs_synth_options so = tu_synth_options(1, 3);
     CHECK_OK(hs_synth_dataset(folder, &so, NULL, NULL));
     for (int fi = 0; fi < 3; fi++) {
-        char jp[700], pp[700];
-        snprintf(jp, sizeof jp, "%s/subject_000/frame_%02d.json", folder, fi);
-        snprintf(pp, sizeof pp, "%s/subject_000/frame_%02d.png", folder, fi);
         unsigned char *js = NULL, *pb = NULL;
         size_t jn = 0, pn = 0;
-        CHECK_OK(hs__read_file(jp, 1 << 26, &js, &jn));
-        CHECK_OK(hs__read_file(pp, 1 << 28, &pb, &pn));
         hs__scan_meta meta;
-        memset(&meta, 0, sizeof meta);
-        CHECK_OK(hs__scan_parse_json_memory((const char *)js, jn, "frame.json", &meta));
-        CHECK((size_t)meta.width * meta.height >= HS__SCAN_THREADED_PIXELS);
         uint16_t *img = NULL;
         int w = 0, h = 0;
-        CHECK_OK(hs__png_decode_depth(pb, pn, "memory.png", meta.width, meta.height, &img, &w, &h));
+        read_synth_frame(folder, fi, "memory.png", &js, &jn, &pb, &pn, &meta, &img, &w, &h);
+        CHECK((size_t)meta.width * meta.height >= HS__SCAN_THREADED_PIXELS);
         hs__depth_frame f = {w, h, img, NULL, meta.fx, meta.fy, meta.cx, meta.cy, meta.depth_scale,
                              meta.has_keypoints ? meta.keypoints : NULL, meta.kp_present, NULL, NULL};
         hs__pp_params pp_;
