@@ -7,7 +7,7 @@
  *                     [--components 6] [--method joint|pca|template|all]
  *                     [--test-subjects 5] [--test-frames 2] [--rounds R] [--iterations I]
  *                     [--clean] [--full] [--no-forearm] [--learn-weights] [--smoothness X] [--shape-prior X]
- *                     [--models MDIR] [--test-first 1000]
+ *                     [--models MDIR] [--test-first 1000] [--oracle]
  * Data is synthesized into DIR/train_* and DIR/test_* if not there yet.
  * --models MDIR: each learned model is saved as MDIR/<method>_k<K>.hsm, and
  * one already there is loaded instead of learned (to evaluate fitting
@@ -71,15 +71,27 @@ static int progress(void *user, const hs_progress *p) {
     return 0;
 }
 
-/* Fit the model to each test subject's first frames; error stats in mm. */
-static void evaluate(const hs_model *model, const hs_model *tmpl, const hs_dataset *test, int subjects, int frames,
-                     int points, const char *label) {
-    double *pe = NULL, *te = NULL, *ne = NULL;
-    size_t npe = 0, nte = 0, nne = 0;
-    double t_fit = 0;
+/* Distances pooled over the test subjects' fits, metres. */
+typedef struct eval_acc {
+    double *pe, *te, *ne; /* scan to fit, true surface to fit, true neutral to fitted neutral */
+    size_t npe, nte, nne;
+    double t_fit;
+    int subjects;
+    double joint_sum; /* |L(beta) - true neutral joint|, summed */
+    int joint_n;
+} eval_acc;
+
+/* Fit the model to test subjects s0 .. s1-1 (their first frames) and pool
+ * the distances into acc. */
+static void evaluate_into(const hs_model *model, const hs_dataset *test, int s0, int s1, int frames, int points,
+                          eval_acc *acc) {
+    double *pe = acc->pe, *te = acc->te, *ne = acc->ne;
+    size_t npe = acc->npe, nte = acc->nte, nne = acc->nne;
+    double t_fit = acc->t_fit;
     hs_surface *surf = NULL;
     hs_surface_create(model, &surf);
-    for (int s = 0; s < subjects && s < hs_dataset_num_subjects(test); s++) {
+    for (int s = s0; s < s1 && s < hs_dataset_num_subjects(test); s++) {
+        acc->subjects++;
         hs__frames d;
         hs__frames_alloc(&d, frames, model->ndof);
         d.S = 1;
@@ -112,6 +124,15 @@ static void evaluate(const hs_model *model, const hs_model *tmpl, const hs_datas
         }
         /* the personalized shape alone, pose aside: the true neutral surface
          * to the fitted neutral V(beta) (both in the model frame) */
+        double Lt[3 * HS_NUM_JOINTS], Lf[3 * HS_NUM_JOINTS];
+        if (true_neutral_joints(hs_dataset_frame_path(test, s, 0), Lt)) {
+            hs__shape_eval(model, res.beta, NULL, Lf);
+            for (int j = 0; j < HS_NUM_JOINTS; j++) {
+                double dx = Lf[3 * j] - Lt[3 * j], dy = Lf[3 * j + 1] - Lt[3 * j + 1], dz = Lf[3 * j + 2] - Lt[3 * j + 2];
+                acc->joint_sum += sqrt(dx * dx + dy * dy + dz * dz);
+                acc->joint_n++;
+            }
+        }
         hs__cloud gn;
         if (hs__ground_truth_points(hs_dataset_frame_path(test, s, 0), "neutral_surface", &gn) == HS_OK) {
             double *Vn = malloc(sizeof(double) * 3 * model->nv);
@@ -125,6 +146,18 @@ static void evaluate(const hs_model *model, const hs_model *tmpl, const hs_datas
         hs__fit_result_free(&res);
         hs__frames_free(&d);
     }
+    hs_surface_destroy(surf);
+    acc->pe = pe; acc->te = te; acc->ne = ne;
+    acc->npe = npe; acc->nte = nte; acc->nne = nne;
+    acc->t_fit = t_fit;
+}
+
+/* Print the pooled errors (mm) and free them. */
+static void report(eval_acc *acc, int K, int frames, const char *label) {
+    double *pe = acc->pe, *te = acc->te, *ne = acc->ne;
+    size_t npe = acc->npe, nte = acc->nte, nne = acc->nne;
+    double t_fit = acc->t_fit;
+    int subjects = acc->subjects > 0 ? acc->subjects : 1;
     double m1, md1, p1, m2, md2, p2, m3, md3, p3;
     hs__stats(pe, npe, &m1, &md1, &p1);
     hs__stats(te, nte, &m2, &md2, &p2);
@@ -136,16 +169,97 @@ static void evaluate(const hs_model *model, const hs_model *tmpl, const hs_datas
     /* one machine-readable line for tools/experiments_report.py */
     printf("RESULT method=%s K=%d test_frames=%d scan_mean=%.4f scan_median=%.4f scan_p95=%.4f posed_mean=%.4f "
            "posed_median=%.4f posed_p95=%.4f neutral_mean=%.4f neutral_median=%.4f neutral_p95=%.4f fit_ms=%.1f\n",
-           label, model->K, frames, 1e3 * m1, 1e3 * md1, 1e3 * p1, 1e3 * m2, 1e3 * md2, 1e3 * p2, 1e3 * m3, 1e3 * md3,
+           label, K, frames, 1e3 * m1, 1e3 * md1, 1e3 * p1, 1e3 * m2, 1e3 * md2, 1e3 * p2, 1e3 * m3, 1e3 * md3,
            1e3 * p3, 1e3 * t_fit / subjects);
+    if (acc->joint_n)
+        printf("  %-9s skeleton L(beta) to the true neutral joints: mean %.3f mm\n", label,
+               1e3 * acc->joint_sum / acc->joint_n);
     free(pe); free(te); free(ne);
-    hs_surface_destroy(surf);
+    memset(acc, 0, sizeof *acc);
+}
+
+/* Fit the model to each test subject's first frames; error stats in mm. */
+static void evaluate(const hs_model *model, const hs_dataset *test, int subjects, int frames, int points,
+                     const char *label) {
+    eval_acc acc = {0};
+    evaluate_into(model, test, 0, subjects, frames, points, &acc);
+    report(&acc, model->K, frames, label);
+}
+
+/* --oracle: the error of a fit whose shape model is already right. For each
+ * test subject, its own neutral mesh and skeleton (the PCA learner with
+ * K = 1 on 6 clean, complete frames of that subject alone, i.e. the subject
+ * completed from full data), with ref's learned pose prior, fitted to the
+ * subject's test frames as every model is: what remains is the error of
+ * poses from partial data, the bound below any learned shape model. */
+static void oracle(const char *data, const hs_model *ref, const hs_model *tmpl, const hs_dataset *test, int subjects,
+                   int first, int frames, int points) {
+    eval_acc acc = {0}, acc_span = {0};
+    for (int s = 0; s < subjects && s < hs_dataset_num_subjects(test); s++) {
+        char dir[1024];
+        snprintf(dir, sizeof dir, "%s/oracle_subject%d_f6", data, first + s);
+        synth(dir, 1, 6, first + s, 1, 1, 0);
+        hs_dataset *ds = NULL;
+        hs__frames d;
+        if (hs_dataset_open(dir, &ds) != HS_OK ||
+            hs__frames_load_dataset(ds, tmpl, 2000, NULL, NULL, bench_now(), &d) != HS_OK) {
+            fprintf(stderr, "oracle %s: %s\n", dir, hs_last_error());
+            exit(1);
+        }
+        hs_learn_options o;
+        memset(&o, 0, sizeof o);
+        o.size = sizeof o;
+        o.components = 1;
+        o.method = HS_LEARN_PCA;
+        hs__run run = {NULL, NULL, bench_now(), 0, 1, 2, 0, 0, 0};
+        hs_model *m = NULL;
+        hs__learn_report rep;
+        memset(&rep, 0, sizeof rep);
+        if (hs__learn_frames(tmpl, &d, &o, &run, &m, &rep) != HS_OK) {
+            fprintf(stderr, "oracle learn %s: %s\n", dir, hs_last_error());
+            exit(1);
+        }
+        free(rep.theta);
+        if (m->pose_n != ref->pose_n) {
+            fprintf(stderr, "oracle: pose priors differ in size (%d, %d)\n", m->pose_n, ref->pose_n);
+            exit(1);
+        }
+        size_t pn = (size_t)ref->pose_n;
+        memcpy(m->pose_mean, ref->pose_mean, sizeof(double) * pn);
+        memcpy(m->pose_cov, ref->pose_cov, sizeof(double) * pn * pn);
+        memcpy(m->pose_whiten, ref->pose_whiten, sizeof(double) * pn * pn);
+        evaluate_into(m, test, s, s + 1, frames, points, &acc);
+        /* ref's best shape for this subject: ref fitted to the same clean,
+         * complete frames, its V(beta*), L(beta*) then held in the test fit
+         * (what ref's span can do with beta known) */
+        hs__frames d2;
+        hs__fit_result res = {0};
+        hs__run run2 = {NULL, NULL, bench_now(), 0, 1, 1, 0, 0, 0};
+        if (hs__frames_load_dataset(ds, ref, 2000, NULL, NULL, bench_now(), &d2) != HS_OK ||
+            hs__fit_frames(ref, &d2, &run2, HS__FIT_ITERATIONS, 1.0, &res) != HS_OK) {
+            fprintf(stderr, "oracle fit %s: %s\n", dir, hs_last_error());
+            exit(1);
+        }
+        hs__shape_eval(ref, res.beta, m->basis_v, m->basis_l);
+        memcpy(m->skin_j, ref->skin_j, sizeof(int32_t) * HS_MAX_INFLUENCES * (size_t)ref->nv);
+        memcpy(m->skin_w, ref->skin_w, sizeof(double) * HS_MAX_INFLUENCES * (size_t)ref->nv);
+        memcpy(m->frames, ref->frames, sizeof m->frames);
+        evaluate_into(m, test, s, s + 1, frames, points, &acc_span);
+        hs__fit_result_free(&res);
+        hs__frames_free(&d2);
+        hs_model_destroy(m);
+        hs__frames_free(&d);
+        hs_dataset_destroy(ds);
+    }
+    report(&acc, 1, frames, "oracle");
+    report(&acc_span, ref->K, frames, "beta*");
 }
 
 int main(int argc, char **argv) {
     const char *data = "/tmp/hs_bench_data", *method = "all", *models_dir = NULL;
     int S = 20, F = 5, N = 1000, K = 6, TS = 5, TF = 2, TFIRST = 1000, rounds = 0, iters = 0, clean = 0, full = 0, nofa = 0, learnw = 0;
     double smooth = 0;
+    int oracle_mode = 0;
     for (int i = 1; i < argc; i++) {
         if (!strcmp(argv[i], "--data") && i + 1 < argc) data = argv[++i];
         else if (!strcmp(argv[i], "--subjects") && i + 1 < argc) S = atoi(argv[++i]);
@@ -169,6 +283,7 @@ int main(int argc, char **argv) {
         else if (!strcmp(argv[i], "--fit-iterations") && i + 1 < argc) g_fit_iters = atoi(argv[++i]);
         else if (!strcmp(argv[i], "--smoothness") && i + 1 < argc) smooth = atof(argv[++i]);
         else if (!strcmp(argv[i], "--models") && i + 1 < argc) models_dir = argv[++i];
+        else if (!strcmp(argv[i], "--oracle")) oracle_mode = 1;
         else { fprintf(stderr, "unknown argument %s\n", argv[i]); return 2; }
     }
     bench_print_machine("bench_learn");
@@ -222,7 +337,7 @@ int main(int argc, char **argv) {
             if (exists(mpath)) {
                 if (hs_model_load(mpath, &model) != HS_OK) { fprintf(stderr, "%s\n", hs_last_error()); return 1; }
                 printf("%s: K = %d loaded from %s (not learned here)\n", methods[mth], model->K, mpath);
-                evaluate(model, tmpl, dte, TS, TF, N, methods[mth]);
+                evaluate(model, dte, TS, TF, N, methods[mth]);
                 hs_model_destroy(model);
                 continue;
             }
@@ -251,8 +366,20 @@ int main(int argc, char **argv) {
             free(rep.theta);
         }
         if (mpath[0] && hs_model_save(model, mpath) != HS_OK) fprintf(stderr, "%s\n", hs_last_error());
-        evaluate(model, tmpl, dte, TS, TF, N, methods[mth]);
+        evaluate(model, dte, TS, TF, N, methods[mth]);
         hs_model_destroy(model);
+    }
+    if (oracle_mode) {
+        char rpath[700];
+        hs_model *ref = NULL;
+        snprintf(rpath, sizeof rpath, "%s/pca_k%d.hsm", models_dir ? models_dir : ".", K);
+        if (!models_dir || hs_model_load(rpath, &ref) != HS_OK) {
+            fprintf(stderr, "--oracle takes the pose prior of --models DIR's pca_k%d.hsm: %s\n", K,
+                    models_dir ? hs_last_error() : "no --models");
+            return 1;
+        }
+        oracle(data, ref, tmpl, dte, TS, TFIRST, TF, N);
+        hs_model_destroy(ref);
     }
     hs__frames_free(&d);
     hs_model_destroy(tmpl);
