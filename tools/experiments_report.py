@@ -65,6 +65,24 @@ def main(out):
                 ("keypoint noise 20 mm", "partial_K%d_kpnoise20" % k4)]
         table("Robustness (K = %d, partial): posed true surface" % k4, rows, "posed_mean")
         table("Robustness (K = %d, partial): neutral shape" % k4, rows, "neutral_mean")
+        oracle = runs.get("partial_K%d_oracle" % k4, ({}, {}))[1]
+        if "oracle" in oracle:
+            lines.append("## What bounds the comparison (K = %d, partial, 2 frames)" % k4)
+            lines.append("")
+            lines.append("Every row is fitted to the same held-out frames in the same way; only the shape model "
+                         "differs. `beta*`: the PCA model with each subject's beta from its fit to 6 clean, "
+                         "complete frames, held; *own shape*: each subject's own neutral mesh and skeleton "
+                         "(completed from those frames), with the PCA model's pose prior. What the last row "
+                         "leaves is the error of poses from two partial views, which no shape model removes.")
+            lines.append("")
+            lines.append("| shape model | posed | neutral |")
+            lines.append("| --- | --- | --- |")
+            for label, m in (("PCA baseline, beta fitted", "pca"), ("PCA span, `beta*`", "beta*"),
+                             ("own shape (oracle)", "oracle")):
+                if m in oracle:
+                    lines.append("| %s | %.3f | %.3f |" % (label, float(oracle[m]["posed_mean"]),
+                                                            float(oracle[m]["neutral_mean"])))
+            lines.append("")
     lines.append("## Learning time and memory (joint fit)")
     lines.append("")
     lines.append("| run | subjects | frames | points | seconds | peak MiB |")

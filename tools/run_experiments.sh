@@ -6,7 +6,7 @@
 # Size: HS_EXP_SUBJECTS (10), HS_EXP_FRAMES (3), HS_EXP_POINTS (500),
 # HS_EXP_KS ("1 2 4 6 8 10": the error-vs-K sweep), HS_EXP_K (4: the K of
 # the frames and noise runs). Subjects and poses for testing (first subject
-# 1000) are kept apart from those for learning. About 21 minutes on 2 cores
+# 1000) are kept apart from those for learning. About 23 minutes on 2 cores
 # with the defaults; the standard problem is HS_EXP_SUBJECTS=20
 # HS_EXP_FRAMES=5 HS_EXP_POINTS=1000 HS_EXP_KS=6 HS_EXP_K=6.
 set -euo pipefail
@@ -34,6 +34,9 @@ K4="${HS_EXP_K:-4}"
 for T in 1 5; do run "partial_K${K4}_frames$T" --components "$K4" --test-frames "$T"; done
 run "partial_K${K4}_noise2" --components "$K4" --test-frames 2 --noise 2
 run "partial_K${K4}_kpnoise20" --components "$K4" --test-frames 2 --keypoint-noise 0.02
+# what bounds the comparison: each test subject's own shape, and the PCA span
+# with its best beta, fitted like the learned models (bench_learn --oracle)
+run "partial_K${K4}_oracle" --components "$K4" --test-frames 2 --method pca --models "$out/models_K${K4}" --oracle
 # Debian's python3 has the matplotlib the install step brings (a pyenv python may not)
 py=python3; [ -x /usr/bin/python3 ] && py=/usr/bin/python3
 "$py" tools/experiments_report.py "$out"
