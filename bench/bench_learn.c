@@ -7,7 +7,7 @@
  *                     [--components 6] [--method joint|pca|template|all]
  *                     [--test-subjects 5] [--test-frames 2] [--rounds R] [--iterations I]
  *                     [--clean] [--full] [--no-forearm] [--learn-weights] [--smoothness X] [--shape-prior X]
- *                     [--models MDIR] [--test-first 1000] [--oracle]
+ *                     [--models MDIR] [--test-first 1000] [--oracle | --oracle-span] [--oracle-ref pca|joint]
  * Data is synthesized into DIR/train_* and DIR/test_* if not there yet.
  * --models MDIR: each learned model is saved as MDIR/<method>_k<K>.hsm, and
  * one already there is loaded instead of learned (to evaluate fitting
@@ -186,73 +186,82 @@ static void evaluate(const hs_model *model, const hs_dataset *test, int subjects
     report(&acc, model->K, frames, label);
 }
 
-/* --oracle: the error of a fit whose shape model is already right. For each
- * test subject, its own neutral mesh and skeleton (the PCA learner with
- * K = 1 on 6 clean, complete frames of that subject alone, i.e. the subject
- * completed from full data), with ref's learned pose prior, fitted to the
- * subject's test frames as every model is: what remains is the error of
- * poses from partial data, the bound below any learned shape model. */
+/* A one-shape model (K = 1): neutral mesh V and skeleton L, everything else
+ * (topology, skin, joint frames, pose prior) from ref. */
+static hs_model *shape_model(const hs_model *ref, const double *V, const double *L) {
+    hs__model_parts p = {.nv = ref->nv, .nf = ref->nf, .K = 1, .ndof = ref->ndof, .faces = ref->faces,
+                         .basis_v = V, .basis_l = L, .skin_j = ref->skin_j, .skin_w = ref->skin_w,
+                         .dofs = ref->dofs, .frames = ref->frames, .pose_n = ref->pose_n,
+                         .pose_mean = ref->pose_mean, .pose_cov = ref->pose_cov};
+    hs_model *m = NULL;
+    if (hs__model_create(&p, &m) != HS_OK) {
+        fprintf(stderr, "oracle model: %s\n", hs_last_error());
+        exit(1);
+    }
+    return m;
+}
+
+/* --oracle: what a shape model that is already right would reach. For each
+ * test subject, from 6 clean, complete frames of that subject alone:
+ *  - beta*: ref fitted to them; its V(beta*), L(beta*) are then held in the
+ *    test fit (what ref's span does when beta is known);
+ *  - own shape (unless span_only): the subject's own neutral mesh and
+ *    skeleton, the PCA learner with K = 1 on those frames (the subject
+ *    completed from full data).
+ * Both take ref's skin and learned pose prior and are fitted to the test
+ * frames as every model is: what the own shape leaves is the error of poses
+ * from the partial views, which no shape model removes. */
 static void oracle(const char *data, const hs_model *ref, const hs_model *tmpl, const hs_dataset *test, int subjects,
-                   int first, int frames, int points) {
-    eval_acc acc = {0}, acc_span = {0};
+                   int first, int frames, int points, int span_only) {
+    eval_acc acc_own = {0}, acc_span = {0};
+    double *V = malloc(sizeof(double) * 3 * (size_t)ref->nv), L[3 * HS_NUM_JOINTS];
     for (int s = 0; s < subjects && s < hs_dataset_num_subjects(test); s++) {
         char dir[1024];
         snprintf(dir, sizeof dir, "%s/oracle_subject%d_f6", data, first + s);
         synth(dir, 1, 6, first + s, 1, 1, 0);
         hs_dataset *ds = NULL;
         hs__frames d;
+        hs__fit_result res = {0};
+        hs__run run = {NULL, NULL, bench_now(), 0, 1, 1, 0, 0, 0};
         if (hs_dataset_open(dir, &ds) != HS_OK ||
-            hs__frames_load_dataset(ds, tmpl, 2000, NULL, NULL, bench_now(), &d) != HS_OK) {
+            hs__frames_load_dataset(ds, ref, 2000, NULL, NULL, bench_now(), &d) != HS_OK ||
+            hs__fit_frames(ref, &d, &run, HS__FIT_ITERATIONS, 1.0, &res) != HS_OK) {
             fprintf(stderr, "oracle %s: %s\n", dir, hs_last_error());
             exit(1);
         }
-        hs_learn_options o;
-        memset(&o, 0, sizeof o);
-        o.size = sizeof o;
-        o.components = 1;
-        o.method = HS_LEARN_PCA;
-        hs__run run = {NULL, NULL, bench_now(), 0, 1, 2, 0, 0, 0};
-        hs_model *m = NULL;
-        hs__learn_report rep;
-        memset(&rep, 0, sizeof rep);
-        if (hs__learn_frames(tmpl, &d, &o, &run, &m, &rep) != HS_OK) {
-            fprintf(stderr, "oracle learn %s: %s\n", dir, hs_last_error());
-            exit(1);
-        }
-        free(rep.theta);
-        if (m->pose_n != ref->pose_n) {
-            fprintf(stderr, "oracle: pose priors differ in size (%d, %d)\n", m->pose_n, ref->pose_n);
-            exit(1);
-        }
-        size_t pn = (size_t)ref->pose_n;
-        memcpy(m->pose_mean, ref->pose_mean, sizeof(double) * pn);
-        memcpy(m->pose_cov, ref->pose_cov, sizeof(double) * pn * pn);
-        memcpy(m->pose_whiten, ref->pose_whiten, sizeof(double) * pn * pn);
-        evaluate_into(m, test, s, s + 1, frames, points, &acc);
-        /* ref's best shape for this subject: ref fitted to the same clean,
-         * complete frames, its V(beta*), L(beta*) then held in the test fit
-         * (what ref's span can do with beta known) */
-        hs__frames d2;
-        hs__fit_result res = {0};
-        hs__run run2 = {NULL, NULL, bench_now(), 0, 1, 1, 0, 0, 0};
-        if (hs__frames_load_dataset(ds, ref, 2000, NULL, NULL, bench_now(), &d2) != HS_OK ||
-            hs__fit_frames(ref, &d2, &run2, HS__FIT_ITERATIONS, 1.0, &res) != HS_OK) {
-            fprintf(stderr, "oracle fit %s: %s\n", dir, hs_last_error());
-            exit(1);
-        }
-        hs__shape_eval(ref, res.beta, m->basis_v, m->basis_l);
-        memcpy(m->skin_j, ref->skin_j, sizeof(int32_t) * HS_MAX_INFLUENCES * (size_t)ref->nv);
-        memcpy(m->skin_w, ref->skin_w, sizeof(double) * HS_MAX_INFLUENCES * (size_t)ref->nv);
-        memcpy(m->frames, ref->frames, sizeof m->frames);
+        hs__shape_eval(ref, res.beta, V, L);
+        hs_model *m = shape_model(ref, V, L);
         evaluate_into(m, test, s, s + 1, frames, points, &acc_span);
-        hs__fit_result_free(&res);
-        hs__frames_free(&d2);
         hs_model_destroy(m);
+        hs__fit_result_free(&res);
         hs__frames_free(&d);
+        if (!span_only) {
+            hs_learn_options o;
+            memset(&o, 0, sizeof o);
+            o.size = sizeof o;
+            o.components = 1;
+            o.method = HS_LEARN_PCA;
+            hs__run lrun = {NULL, NULL, bench_now(), 0, 1, 2, 0, 0, 0};
+            hs__learn_report rep;
+            memset(&rep, 0, sizeof rep);
+            hs_model *own = NULL;
+            if (hs__frames_load_dataset(ds, tmpl, 2000, NULL, NULL, bench_now(), &d) != HS_OK ||
+                hs__learn_frames(tmpl, &d, &o, &lrun, &own, &rep) != HS_OK) {
+                fprintf(stderr, "oracle learn %s: %s\n", dir, hs_last_error());
+                exit(1);
+            }
+            free(rep.theta);
+            m = shape_model(ref, own->basis_v, own->basis_l);
+            evaluate_into(m, test, s, s + 1, frames, points, &acc_own);
+            hs_model_destroy(m);
+            hs_model_destroy(own);
+            hs__frames_free(&d);
+        }
         hs_dataset_destroy(ds);
     }
-    report(&acc, 1, frames, "oracle");
+    free(V);
     report(&acc_span, ref->K, frames, "beta*");
+    if (!span_only) report(&acc_own, 1, frames, "oracle");
 }
 
 int main(int argc, char **argv) {
@@ -260,6 +269,7 @@ int main(int argc, char **argv) {
     int S = 20, F = 5, N = 1000, K = 6, TS = 5, TF = 2, TFIRST = 1000, rounds = 0, iters = 0, clean = 0, full = 0, nofa = 0, learnw = 0;
     double smooth = 0;
     int oracle_mode = 0;
+    const char *oracle_ref = "pca";
     for (int i = 1; i < argc; i++) {
         if (!strcmp(argv[i], "--data") && i + 1 < argc) data = argv[++i];
         else if (!strcmp(argv[i], "--subjects") && i + 1 < argc) S = atoi(argv[++i]);
@@ -284,6 +294,8 @@ int main(int argc, char **argv) {
         else if (!strcmp(argv[i], "--smoothness") && i + 1 < argc) smooth = atof(argv[++i]);
         else if (!strcmp(argv[i], "--models") && i + 1 < argc) models_dir = argv[++i];
         else if (!strcmp(argv[i], "--oracle")) oracle_mode = 1;
+        else if (!strcmp(argv[i], "--oracle-span")) oracle_mode = 2;
+        else if (!strcmp(argv[i], "--oracle-ref") && i + 1 < argc) oracle_ref = argv[++i];
         else { fprintf(stderr, "unknown argument %s\n", argv[i]); return 2; }
     }
     bench_print_machine("bench_learn");
@@ -372,13 +384,13 @@ int main(int argc, char **argv) {
     if (oracle_mode) {
         char rpath[700];
         hs_model *ref = NULL;
-        snprintf(rpath, sizeof rpath, "%s/pca_k%d.hsm", models_dir ? models_dir : ".", K);
+        snprintf(rpath, sizeof rpath, "%s/%s_k%d.hsm", models_dir ? models_dir : ".", oracle_ref, K);
         if (!models_dir || hs_model_load(rpath, &ref) != HS_OK) {
-            fprintf(stderr, "--oracle takes the pose prior of --models DIR's pca_k%d.hsm: %s\n", K,
+            fprintf(stderr, "--oracle takes its reference model from --models DIR (%s_k%d.hsm): %s\n", oracle_ref, K,
                     models_dir ? hs_last_error() : "no --models");
             return 1;
         }
-        oracle(data, ref, tmpl, dte, TS, TFIRST, TF, N);
+        oracle(data, ref, tmpl, dte, TS, TFIRST, TF, N, oracle_mode == 2);
         hs_model_destroy(ref);
     }
     hs__frames_free(&d);
