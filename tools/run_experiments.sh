@@ -5,8 +5,8 @@
 #   tools/run_experiments.sh [RESULTS_DIR]        (default: results/)
 # Size: HS_EXP_SUBJECTS (10), HS_EXP_FRAMES (3), HS_EXP_POINTS (500),
 # HS_EXP_KS ("1 2 4 6 8 10": the error-vs-K sweep), HS_EXP_K (4: the K of
-# the frames and noise runs). Subjects and poses for testing (first subject
-# 1000) are kept apart from those for learning. About 23 minutes on 2 cores
+# the frames and noise runs), HS_EXP_TEST_SUBJECTS (4: held-out subjects, from
+# 1000). Subjects and poses for testing are kept apart from those for learning. About 23 minutes on 2 cores
 # with the defaults; the standard problem is HS_EXP_SUBJECTS=20
 # HS_EXP_FRAMES=5 HS_EXP_POINTS=1000 HS_EXP_KS=6 HS_EXP_K=6.
 set -euo pipefail
@@ -16,13 +16,14 @@ cd "$here"
 tools/install_deps.sh experiments
 cmake -S . -B build -DCMAKE_BUILD_TYPE=Release >/dev/null
 cmake --build build -j"${HS_JOBS:-2}" --target bench_learn >/dev/null
+TS="${HS_EXP_TEST_SUBJECTS:-4}"
 S="${HS_EXP_SUBJECTS:-10}" F="${HS_EXP_FRAMES:-3}" N="${HS_EXP_POINTS:-500}" KS="${HS_EXP_KS:-1 2 4 6 8 10}"
 mkdir -p "$out/raw"
 data="$out/data"
 run() { # name, args...
   local name="$1"; shift
   echo "== $name"
-  build/bench_learn --data "$data" --subjects "$S" --frames "$F" --points "$N" --test-subjects 4 "$@" \
+  build/bench_learn --data "$data" --subjects "$S" --frames "$F" --points "$N" --test-subjects "$TS" "$@" \
     > "$out/raw/$name.log" 2> "$out/raw/$name.err"
   grep -E "^(LEARN|RESULT)" "$out/raw/$name.log" | sed 's/^/   /'
 }
