@@ -24,7 +24,8 @@ static void help(FILE *f) {
             "  --rounds R        rounds of the joint fit, re-anchoring between (default 1)\n"
             "  --robust-scale M  scale of the robust kernel, metres (default 0.005)\n"
             "  --learn-weights   learn the skinning weights too (default: the template's)\n"
-            "  --smoothness X    scale of the shape regularizers (default 1)\n"
+            "  --smoothness X    scale of the shape regularizers (default: from the scans'\n"
+            "                    noise, 1 for a Kinect-class sensor)\n"
             "  --threads T       worker threads (default 2)\n");
 }
 

@@ -738,7 +738,9 @@ typedef struct hs_learn_options {
     double robust_scale; /* metres: scale of the Cauchy kernel on point distances (0: 0.005) */
     int learn_weights;   /* 1: learn the skinning weights too (0: keep the template's; on the
                             synthetic benchmark learning them generalized worse, docs/learning.md) */
-    double smoothness;   /* multiplies the weights of the shape regularizers (0: 1) */
+    double smoothness;   /* multiplies the weights of the shape regularizers; 0: chosen from
+                            the data, 1 at the noise of a Kinect-class sensor and the square of
+                            the noise ratio for noisier scans (docs/learning.md) */
     int threads;         /* worker threads (0: 2) */
 } hs_learn_options;
 

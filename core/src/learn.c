@@ -33,6 +33,15 @@ static void options_defaults(const hs_learn_options *in, hs_learn_options *o) {
     if (o->smoothness == 0) o->smoothness = 1;
 }
 
+/* Did the caller leave the smoothness to the library (0, or a struct from
+ * before the field)? */
+static int smoothness_auto(const hs_learn_options *in) {
+    hs_learn_options c;
+    memset(&c, 0, sizeof c);
+    if (in) memcpy(&c, in, in->size < sizeof c ? in->size : sizeof c);
+    return c.smoothness == 0;
+}
+
 static hs_status check_options(const hs_learn_options *o, const char *fn) {
     if (o->components < 1 || o->components > HS__MAX_COMPONENTS)
         return hs__error(HS_ERR_OUT_OF_RANGE, "%s: components = %d is outside [1, %d]", fn, o->components,
@@ -52,6 +61,15 @@ static hs_status check_options(const hs_learn_options *o, const char *fn) {
         return hs__error(HS_ERR_OUT_OF_RANGE, "%s: threads = %d is outside [1, 64]", fn, o->threads);
     return HS_OK;
 }
+
+/* Noise-adaptive regularization (stage 2b of hs__learn_frames): the median
+ * point residual of the completed subjects at the default synthetic sensor
+ * noise, where the shape weights were tuned (standard training set: 1.355
+ * mm, the mean over its 20 subjects; 2.18 mm at twice the noise); the
+ * squared ratio above which the weights are scaled, and its cap. */
+#define HS__LEARN_REF_RESIDUAL 0.001355
+#define HS__LEARN_NOISE_RERUN 1.5
+#define HS__LEARN_NOISE_MAX 16.0
 
 /* A view of one subject's frames (they are contiguous in d). */
 typedef struct subject_view {
@@ -166,8 +184,9 @@ static hs_status pca_basis(int S, int nv, const double *X, int K, double *basis,
 static hs_status complete_subjects(const hs_model *tmpl, hs_surface *surf, const hs__tables *t,
                                    const hs__frames *d, const hs_learn_options *o, const double *scale,
                                    double *theta, int32_t *face, double *ab, double *X, unsigned pose_free,
-                                   hs__run *run) {
+                                   hs__run *run, double *residual) {
     const int nv = tmpl->nv, nd = tmpl->ndof, S = d->S;
+    double res_sum = 0;
     const size_t D = 3 * (size_t)nv + 75, nv3 = 3 * (size_t)nv;
     hs_status st = HS_OK;
     for (int s = 0; s < S && st == HS_OK; s++) {
@@ -194,6 +213,11 @@ static hs_status complete_subjects(const hs_model *tmpl, hs_surface *surf, const
             st = hs__lp_stage(&ls, pose_free | HS__FREE_CORR | HS__FREE_BASIS | HS__FREE_JOINTS, 2,
                               o->iterations, name, run);
         }
+        if (st == HS_OK && residual) {
+            double mean, median, p95;
+            hs__lp_point_errors(&ls, &mean, &median, &p95);
+            res_sum += median;
+        }
         if (st == HS_OK) {
             hs__lp_get_basis(&ls, X + (size_t)s * D, X + (size_t)s * D + nv3);
             memcpy(theta + (size_t)v.f0 * nd, ls.theta, sizeof(double) * (size_t)v.d.F * nd);
@@ -203,6 +227,7 @@ static hs_status complete_subjects(const hs_model *tmpl, hs_surface *surf, const
         hs__lp_free_state(&ls);
         subject_view_free(&v);
     }
+    if (residual) *residual = S > 0 ? res_sum / S : 0;
     return st;
 }
 
@@ -329,6 +354,7 @@ hs_status hs__learn_frames(const hs_model *tmpl, const hs__frames *d, const hs_l
     hs_learn_options o;
     options_defaults(opt, &o);
     HS_TRY(check_options(&o, "hs_learn"));
+    const int auto_smooth = smoothness_auto(opt); /* 0: chosen from the data's noise (2b) */
     if (rep) memset(rep, 0, sizeof *rep);
     char meta[512];
     const char *mname = o.method == HS_LEARN_JOINT ? "joint" : o.method == HS_LEARN_PCA ? "pca" : "template";
@@ -393,8 +419,30 @@ hs_status hs__learn_frames(const hs_model *tmpl, const hs__frames *d, const hs_l
     memcpy(face, lp0.face, sizeof(int32_t) * d->N);
     memcpy(ab, lp0.ab, sizeof(double) * 2 * d->N);
     for (int q = 0; q < S; q++) scale[q] = 1.0 + lp0.beta[(size_t)q * 2 + 1];
-    if ((st = complete_subjects(tmpl, surf, &t, d, &o, scale, theta, face, ab, X, HS__FREE_THETA, run)) != HS_OK)
+    double residual = 0;
+    if ((st = complete_subjects(tmpl, surf, &t, d, &o, scale, theta, face, ab, X, HS__FREE_THETA, run, &residual)) !=
+        HS_OK)
         goto done;
+    /* 2b. regularization for the data's noise. The shape weights were tuned
+     * at the synthetic sensor's default noise, where the completed subjects
+     * leave a median point residual of HS__LEARN_REF_RESIDUAL; residuals are
+     * in units of length, not of their noise, so with noisier scans the
+     * data outweigh the priors by the square of the noise ratio and the
+     * free shapes follow the noise (twice the noise: both learned models
+     * fell behind the template). With the smoothness left to the library
+     * the shape regularizers are scaled by that square, when it matters
+     * (> HS__LEARN_NOISE_RERUN), and the subjects completed again. */
+    const double ratio = residual / HS__LEARN_REF_RESIDUAL;
+    if (auto_smooth && ratio * ratio > HS__LEARN_NOISE_RERUN) {
+        o.smoothness *= ratio * ratio > HS__LEARN_NOISE_MAX ? HS__LEARN_NOISE_MAX : ratio * ratio;
+        run->num_stages += S;
+        memcpy(theta, lp0.theta, sizeof(double) * (size_t)d->F * nd);
+        memcpy(face, lp0.face, sizeof(int32_t) * d->N);
+        memcpy(ab, lp0.ab, sizeof(double) * 2 * d->N);
+        if ((st = complete_subjects(tmpl, surf, &t, d, &o, scale, theta, face, ab, X, HS__FREE_THETA, run, NULL)) !=
+            HS_OK)
+            goto done;
+    }
 
     /* 3. PCA over subjects */
     basis = hs__alloc((size_t)K * D, sizeof(double), "basis");
@@ -408,7 +456,7 @@ hs_status hs__learn_frames(const hs_model *tmpl, const hs__frames *d, const hs_l
     for (int pass = 0; pass < HS__LEARN_REPOSE_PASSES; pass++)
         if ((st = repose_frames(tmpl, K, Vb, Lb, beta, d, theta, run)) != HS_OK) goto done;
     if (HS__LEARN_REPOSE_PASSES > 0) {
-        if ((st = complete_subjects(tmpl, surf, &t, d, &o, scale, theta, face, ab, X, 0, run)) != HS_OK) goto done;
+        if ((st = complete_subjects(tmpl, surf, &t, d, &o, scale, theta, face, ab, X, 0, run, NULL)) != HS_OK) goto done;
         if ((st = pca_basis(S, nv, X, K, basis, beta, Vb, Lb)) != HS_OK) goto done;
         run->stage_index++;
     }
@@ -419,7 +467,8 @@ hs_status hs__learn_frames(const hs_model *tmpl, const hs__frames *d, const hs_l
 
     if (o.method == HS_LEARN_PCA) {
         snprintf(meta, sizeof meta, "{\"method\": \"%s\", \"components\": %d, \"subjects\": %d, \"frames\": %d, "
-                 "\"points\": %zu}", mname, K, S, d->F, d->N);
+                 "\"points\": %zu, \"residual_mm\": %.3f, \"smoothness\": %.3g}", mname, K, S, d->F, d->N,
+                 1e3 * residual, o.smoothness);
         st = make_model(tmpl, K, Vb, Lb, tmpl->skin_w, beta, S, theta, d->F, meta, out);
         goto done;
     }
@@ -459,7 +508,8 @@ hs_status hs__learn_frames(const hs_model *tmpl, const hs__frames *d, const hs_l
         }
         if (st == HS_OK) {
             snprintf(meta, sizeof meta, "{\"method\": \"%s\", \"components\": %d, \"subjects\": %d, \"frames\": %d, "
-                     "\"points\": %zu, \"seconds\": %.1f}", mname, K, S, d->F, d->N, hs__now() - run->t0);
+                     "\"points\": %zu, \"residual_mm\": %.3f, \"smoothness\": %.3g, \"seconds\": %.1f}", mname, K,
+                     S, d->F, d->N, 1e3 * residual, o.smoothness, hs__now() - run->t0);
             st = make_model(tmpl, K, Vb, Lb, lp.W, lp.beta, S, lp.theta, d->F, meta, out);
         }
         hs__lp_free_state(&lp);

@@ -393,11 +393,65 @@ static void test_learn_arguments(void) {
     tu_rm_rf(dir);
 }
 
+/* The metadata's "smoothness" (the shape regularizers' scale learning used),
+ * or -1. */
+static double meta_smoothness(const hs_model *m) {
+    const char *p = m ? strstr(hs_model_metadata(m), "\"smoothness\": ") : NULL;
+    return p ? strtod(p + 14, NULL) : -1;
+}
+
+/* Noise-adaptive regularization: with the smoothness left at 0, learning
+ * keeps the tuned weights on scans with the default sensor noise and scales
+ * them up on noisier ones (by the squared ratio of the completed subjects'
+ * residuals, docs/learning.md); an explicit smoothness is used as given. */
+static void test_learn_noise_adaptive(void) {
+    char root[64], dir[128];
+    snprintf(root, sizeof root, "/tmp/hs_test_noise_XXXXXX");
+    if (!mkdtemp(root)) { CHECK(0); return; }
+    hs_model *tmpl = NULL;
+    CHECK_OK(hs_model_create_template(&tmpl));
+    double used[3] = {-1, -1, -1};
+    for (int run = 0; run < 3; run++) {
+        snprintf(dir, sizeof dir, "%s/noise%d", root, run);
+        hs_synth_options so = tu_synth_options(3, 2);
+        so.seed = 11;
+        so.depth_noise = run == 0 ? 1.0 : 3.0;
+        CHECK_OK(hs_synth_dataset(dir, &so, NULL, NULL));
+        hs_dataset *ds = NULL;
+        hs__frames d;
+        memset(&d, 0, sizeof d);
+        CHECK_OK(hs_dataset_open(dir, &ds));
+        CHECK_OK(hs__frames_load_dataset(ds, tmpl, 300, NULL, NULL, hs__now(), &d));
+        hs_learn_options lo;
+        memset(&lo, 0, sizeof lo);
+        lo.size = sizeof lo;
+        lo.components = 2;
+        lo.method = HS_LEARN_PCA;
+        lo.iterations = 4;
+        if (run == 2) lo.smoothness = 1; /* given: kept */
+        hs__run r = {NULL, NULL, hs__now(), 0, 1, 2, 0, 0, 0};
+        hs_model *m = NULL;
+        CHECK_OK(hs__learn_frames(tmpl, &d, &lo, &r, &m, NULL));
+        used[run] = meta_smoothness(m);
+        fprintf(stderr, "  depth noise x%g, smoothness %s: learned with %g (%s)\n", so.depth_noise,
+                run == 2 ? "1" : "auto", used[run], m ? hs_model_metadata(m) : "-");
+        hs_model_destroy(m);
+        hs__frames_free(&d);
+        hs_dataset_destroy(ds);
+    }
+    CHECKF(used[0] == 1, "default noise: smoothness %g, expected the tuned 1", used[0]);
+    CHECKF(used[1] > 2, "three times the noise: smoothness %g, expected more than 2", used[1]);
+    CHECKF(used[2] == 1, "an explicit smoothness of 1 became %g", used[2]);
+    hs_model_destroy(tmpl);
+    tu_rm_rf(root);
+}
+
 int main(void) {
     RUN(test_learn_arguments);
     RUN(test_data_jacobians);
     RUN(test_boundary_trim);
     RUN(test_fit_template_frames);
     RUN(test_learn_end_to_end);
+    RUN(test_learn_noise_adaptive);
     return test_summary();
 }
