@@ -20,7 +20,10 @@
 #include <stdlib.h>
 #include <string.h>
 
-static void options_defaults(const hs_learn_options *in, hs_learn_options *o) {
+/* o: the caller's options (a struct of any earlier size) with defaults.
+ * Returns 1 if the smoothness was left to the library (0: chosen from the
+ * data's noise, stage 2b of hs__learn_frames). */
+static int options_defaults(const hs_learn_options *in, hs_learn_options *o) {
     memset(o, 0, sizeof *o);
     if (in) memcpy(o, in, in->size < sizeof *o ? in->size : sizeof *o);
     o->size = sizeof *o;
@@ -30,16 +33,9 @@ static void options_defaults(const hs_learn_options *in, hs_learn_options *o) {
     if (o->rounds == 0) o->rounds = 1; /* the joint stage stopped early generalizes better (docs/learning.md) */
     if (o->robust_scale == 0) o->robust_scale = 0.005;
     if (o->threads == 0) o->threads = 2;
-    if (o->smoothness == 0) o->smoothness = 1;
-}
-
-/* Did the caller leave the smoothness to the library (0, or a struct from
- * before the field)? */
-static int smoothness_auto(const hs_learn_options *in) {
-    hs_learn_options c;
-    memset(&c, 0, sizeof c);
-    if (in) memcpy(&c, in, in->size < sizeof c ? in->size : sizeof c);
-    return c.smoothness == 0;
+    const int auto_smooth = o->smoothness == 0;
+    if (auto_smooth) o->smoothness = 1;
+    return auto_smooth;
 }
 
 static hs_status check_options(const hs_learn_options *o, const char *fn) {
@@ -352,9 +348,8 @@ static hs_status repose_frames(const hs_model *tmpl, int K, const double *Vb, co
 hs_status hs__learn_frames(const hs_model *tmpl, const hs__frames *d, const hs_learn_options *opt, hs__run *run,
                            hs_model **out, hs__learn_report *rep) {
     hs_learn_options o;
-    options_defaults(opt, &o);
+    const int auto_smooth = options_defaults(opt, &o);
     HS_TRY(check_options(&o, "hs_learn"));
-    const int auto_smooth = smoothness_auto(opt); /* 0: chosen from the data's noise (2b) */
     if (rep) memset(rep, 0, sizeof *rep);
     char meta[512];
     const char *mname = o.method == HS_LEARN_JOINT ? "joint" : o.method == HS_LEARN_PCA ? "pca" : "template";

@@ -670,12 +670,8 @@ typedef struct {
     int U0, U1, V0, V1;
 } pp_search;
 
-static void search_setup(const hs__depth_frame *f, const hs__pp_params *p, const double *ax, const double *ay,
-                         pp_search *S) {
-    const double scale = f->depth_scale;
-    const int w = f->w, h = f->h;
-    memset(S, 0, sizeof *S);
-    double lo_d = ceil(p->depth_min / scale), hi_d = floor(p->depth_max / scale);
+void hs__pp_depth_bounds(double scale, double depth_min, double depth_max, unsigned *dlo, unsigned *dhi) {
+    double lo_d = ceil(depth_min / scale), hi_d = floor(depth_max / scale);
     /* into [1, 65536] and [0, 65535] first: beyond 2^53 a step of 1 is lost
      * to rounding and the loops below would never end (a sidecar's tiny
      * depth_scale; found by fuzz_scan_json_png) */
@@ -683,14 +679,21 @@ static void search_setup(const hs__depth_frame *f, const hs__pp_params *p, const
     if (lo_d > 65536) lo_d = 65536;
     if (!(hi_d <= 65535)) hi_d = 65535;
     if (hi_d < 0) hi_d = 0;
-    while (lo_d > 1 && (lo_d - 1) * scale >= p->depth_min) lo_d--;
-    while (lo_d <= 65535 && lo_d * scale < p->depth_min) lo_d++;
-    if (hi_d > 65535) hi_d = 65535;
-    while (hi_d < 65535 && (hi_d + 1) * scale <= p->depth_max) hi_d++;
-    while (hi_d >= 1 && hi_d * scale > p->depth_max) hi_d--;
-    const unsigned dlo = (unsigned)fmin(lo_d, 65536), dhi = (unsigned)fmax(hi_d, 0);
-    S->dlo = dlo;
-    S->dhi = dhi;
+    while (lo_d > 1 && (lo_d - 1) * scale >= depth_min) lo_d--;
+    while (lo_d <= 65535 && lo_d * scale < depth_min) lo_d++;
+    while (hi_d < 65535 && (hi_d + 1) * scale <= depth_max) hi_d++;
+    while (hi_d >= 1 && hi_d * scale > depth_max) hi_d--;
+    *dlo = (unsigned)lo_d;
+    *dhi = (unsigned)hi_d;
+}
+
+static void search_setup(const hs__depth_frame *f, const hs__pp_params *p, const double *ax, const double *ay,
+                         pp_search *S) {
+    const double scale = f->depth_scale;
+    const int w = f->w, h = f->h;
+    memset(S, 0, sizeof *S);
+    hs__pp_depth_bounds(scale, p->depth_min, p->depth_max, &S->dlo, &S->dhi);
+    const unsigned dlo = S->dlo, dhi = S->dhi;
     S->use_kp = f->keypoints && !f->mask && !p->keep_all;
     S->use_mask = f->mask && !p->keep_all;
     S->cut = S->use_kp && wrist_plane(f->keypoints, f->present, S->wr, S->wd);

@@ -42,6 +42,12 @@ typedef struct hs__depth_frame {
  * 3 pixel footprints + 2 depth quanta + 2 mm of sensor noise. */
 double hs__pp_jump_threshold(double z, double f, double depth_scale);
 
+/* The depth range [depth_min, depth_max] (metres) as bounds on raw 16-bit
+ * values: *dlo..*dhi are exactly the d >= 1 (0 is "no data") with
+ * depth_min <= d*scale <= depth_max (empty when *dlo > *dhi; 1 <= *dlo <=
+ * 65536). Terminates for every scale > 0. */
+void hs__pp_depth_bounds(double scale, double depth_min, double depth_max, unsigned *dlo, unsigned *dhi);
+
 /* Rows of the image below segmentation's search box: with keypoints (no
  * mask, not keep_all), the image rows past the box around the keypoint
  * sphere; 0 otherwise. Needs no pixels (f->depth may be NULL). */

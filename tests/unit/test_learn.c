@@ -412,11 +412,11 @@ static void test_learn_noise_adaptive(void) {
     CHECK_OK(hs_model_create_template(&tmpl));
     double used[3] = {-1, -1, -1};
     for (int run = 0; run < 3; run++) {
-        snprintf(dir, sizeof dir, "%s/noise%d", root, run);
         hs_synth_options so = tu_synth_options(3, 2);
         so.seed = 11;
         so.depth_noise = run == 0 ? 1.0 : 3.0;
-        CHECK_OK(hs_synth_dataset(dir, &so, NULL, NULL));
+        snprintf(dir, sizeof dir, "%s/noise%g", root, so.depth_noise);
+        if (run < 2) CHECK_OK(hs_synth_dataset(dir, &so, NULL, NULL)); /* run 2: run 1's frames */
         hs_dataset *ds = NULL;
         hs__frames d;
         memset(&d, 0, sizeof d);

@@ -438,17 +438,8 @@ static hs_status hs__preprocess_depth(const hs__depth_frame *f, const hs__pp_par
 
     /* 1. back-projection. The depth range as integer bounds on the raw
      * values, [dlo, dhi], exactly those d with depth_min <= d*scale <= depth_max. */
-    double lo_d = ceil(p->depth_min / scale), hi_d = floor(p->depth_max / scale);
-    if (!(lo_d >= 1)) lo_d = 1;
-    if (lo_d > 65536) lo_d = 65536;
-    if (!(hi_d <= 65535)) hi_d = 65535;
-    if (hi_d < 0) hi_d = 0;
-    while (lo_d > 1 && (lo_d - 1) * scale >= p->depth_min) lo_d--;
-    while (lo_d <= 65535 && lo_d * scale < p->depth_min) lo_d++;
-    if (hi_d > 65535) hi_d = 65535;
-    while (hi_d < 65535 && (hi_d + 1) * scale <= p->depth_max) hi_d++;
-    while (hi_d >= 1 && hi_d * scale > p->depth_max) hi_d--;
-    const unsigned dlo = (unsigned)fmin(lo_d, 65536), dhi = (unsigned)fmax(hi_d, 0);
+    unsigned dlo, dhi; /* the library's bounds (their own test: test_depth_bounds) */
+    hs__pp_depth_bounds(scale, p->depth_min, p->depth_max, &dlo, &dhi);
 #define VALID(d) ((unsigned)(d) >= dlo && (unsigned)(d) <= dhi)
     const int use_kp = f->keypoints && !f->mask && !p->keep_all;
     const int use_mask = f->mask && !p->keep_all;
@@ -1949,9 +1940,31 @@ static void remove_tree(const char *dir) {
     rmdir(dir);
 }
 
+/* The depth range's bounds on raw values are exact for every scale: a raw
+ * value d >= 1 (0 is "no data", never valid) is in [dlo, dhi] iff depth_min
+ * <= d * scale <= depth_max, checked over all of them (and the tiny scale
+ * that once looped forever returns at once). */
+static void test_depth_bounds(void) {
+    const double scales[] = {1e-72, 1e-9, 1e-6, 0.0001234, 0.00025, 0.001, 0.0031, 0.01, 0.5, 1.0};
+    const double ranges[][2] = {{0.1, 2.0}, {0.5, 0.5}, {0.0, 0.0}, {0.3, 0.2}, {1e-300, 1e300}, {0.001, 0.0031}};
+    for (size_t i = 0; i < sizeof scales / sizeof *scales; i++)
+        for (size_t r = 0; r < sizeof ranges / sizeof *ranges; r++) {
+            unsigned dlo = 0, dhi = 0;
+            hs__pp_depth_bounds(scales[i], ranges[r][0], ranges[r][1], &dlo, &dhi);
+            int bad = -1;
+            for (unsigned d = 1; d <= 65535 && bad < 0; d++) {
+                const int in = ranges[r][0] <= d * scales[i] && d * scales[i] <= ranges[r][1];
+                if (in != (d >= dlo && d <= dhi)) bad = (int)d;
+            }
+            CHECKF(bad < 0 && dlo >= 1 && dlo <= 65536, "scale %g, range [%g, %g]: bounds [%u, %u] wrong at d = %d", scales[i],
+                   ranges[r][0], ranges[r][1], dlo, dhi, bad);
+        }
+}
+
 int main(void) {
     snprintf(g_dir, sizeof g_dir, "/tmp/hs_test_scan_XXXXXX");
     if (!mkdtemp(g_dir)) { perror("mkdtemp"); return 2; }
+    RUN(test_depth_bounds);
     RUN(test_plane_backprojection_exact);
     RUN(test_sphere_points_and_normals);
     RUN(test_mask_honoured);
