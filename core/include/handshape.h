@@ -751,7 +751,9 @@ typedef struct hs_learn_options {
  * progress (may be NULL) is called after every solver iteration with the
  * stage, iteration and cost; non-zero cancels (HS_ERR_CANCELLED, nothing is
  * returned). Uses `threads` threads; blocks the caller until done (run it on
- * a worker thread to keep a UI responsive). Needs at least 2 subjects. */
+ * a worker thread to keep a UI responsive). Needs at least 2 subjects.
+ * Reproducible: the same dataset and options give the same model, byte for
+ * byte once saved, whatever `threads`. */
 HS_API hs_status hs_learn(const hs_dataset *dataset, const hs_learn_options *options,
                           hs_progress_fn progress, void *user, hs_model **out);
 

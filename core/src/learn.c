@@ -12,6 +12,7 @@
  *     every correspondence together, with re-anchoring between rounds.
  */
 #include "learn.h"
+#include "learn_jobs.h"
 
 #include "linalg.h"
 #include "skeleton.h"
@@ -176,54 +177,78 @@ static hs_status pca_basis(int S, int nv, const double *X, int K, double *basis,
 /* "Complete each subject": the template at the subject's size (scale, S
  * values), deformed freely under the Laplacian regularizer together with
  * its frames' poses and correspondences, from theta / face / ab (in: the
- * start, out: the result). Writes each subject's shape into X (S x D). */
+ * start, out: the result). Writes each subject's shape into X (S x D). The
+ * subjects are independent problems: they run as jobs on the run's threads
+ * (learn_jobs.h), each writing only its own frames, points and row of X. */
+typedef struct complete_ctx {
+    const hs_model *tmpl;
+    hs_surface *surf;
+    const hs__tables *t;
+    const hs__frames *d;
+    const hs_learn_options *o;
+    const double *scale;
+    double *theta, *ab, *X;
+    int32_t *face;
+    unsigned pose_free;
+    double *median; /* S: each subject's median point residual, or NULL: not wanted */
+} complete_ctx;
+
+static hs_status complete_one(void *user, int s, hs__run *run) {
+    const complete_ctx *c = user;
+    const hs_model *tmpl = c->tmpl;
+    const int nv = tmpl->nv, nd = tmpl->ndof;
+    const size_t D = 3 * (size_t)nv + 75, nv3 = 3 * (size_t)nv;
+    subject_view v;
+    hs_status st = subject_frames(c->d, s, c->theta, nd, &v);
+    hs__lp ls;
+    memset(&ls, 0, sizeof ls);
+    double *Vs = hs__alloc(nv3, sizeof(double), "subject start"), Ls[75];
+    if (!Vs && st == HS_OK) st = HS_ERR_NO_MEMORY;
+    if (st == HS_OK) {
+        for (size_t q = 0; q < nv3; q++) Vs[q] = c->scale[s] * tmpl->basis_v[q];
+        for (int q = 0; q < 75; q++) Ls[q] = c->scale[s] * tmpl->basis_l[q];
+        st = hs__lp_setup(&ls, tmpl, c->surf, c->t, &v.d, 1, Vs, Ls, tmpl->skin_w, NULL);
+        if (st == HS_OK) ls.cscale[0] = ls.cscale0 = c->scale[s];
+    }
+    free(Vs);
+    if (st == HS_OK) {
+        ls.robust_scale = c->o->robust_scale;
+        ls.w_lap *= c->o->smoothness;
+        memcpy(ls.face, c->face + v.n0, sizeof(int32_t) * v.d.N);
+        memcpy(ls.ab, c->ab + 2 * v.n0, sizeof(double) * 2 * v.d.N);
+        char name[64];
+        snprintf(name, sizeof name, "subject fit %d/%d", s + 1, c->d->S);
+        st = hs__lp_stage(&ls, c->pose_free | HS__FREE_CORR | HS__FREE_BASIS | HS__FREE_JOINTS, 2,
+                          c->o->iterations, name, run);
+    }
+    if (st == HS_OK && c->median) {
+        double mean, p95;
+        hs__lp_point_errors(&ls, &mean, &c->median[s], &p95); /* (it re-anchors) */
+    }
+    if (st == HS_OK) {
+        hs__lp_get_basis(&ls, c->X + (size_t)s * D, c->X + (size_t)s * D + nv3);
+        memcpy(c->theta + (size_t)v.f0 * nd, ls.theta, sizeof(double) * (size_t)v.d.F * nd);
+        memcpy(c->face + v.n0, ls.face, sizeof(int32_t) * v.d.N);
+        memcpy(c->ab + 2 * v.n0, ls.ab, sizeof(double) * 2 * v.d.N);
+    }
+    hs__lp_free_state(&ls);
+    subject_view_free(&v);
+    return st;
+}
+
 static hs_status complete_subjects(const hs_model *tmpl, hs_surface *surf, const hs__tables *t,
                                    const hs__frames *d, const hs_learn_options *o, const double *scale,
                                    double *theta, int32_t *face, double *ab, double *X, unsigned pose_free,
                                    hs__run *run, double *residual) {
-    const int nv = tmpl->nv, nd = tmpl->ndof, S = d->S;
+    const int S = d->S;
+    double *median = hs__calloc((size_t)S, sizeof(double), "subject residuals");
+    if (!median) return HS_ERR_NO_MEMORY;
+    complete_ctx c = {tmpl, surf, t, d, o, scale, theta, ab, X, face, pose_free, residual ? median : NULL};
+    hs_status st = hs__run_jobs(S, 1, complete_one, &c, run);
     double res_sum = 0;
-    const size_t D = 3 * (size_t)nv + 75, nv3 = 3 * (size_t)nv;
-    hs_status st = HS_OK;
-    for (int s = 0; s < S && st == HS_OK; s++) {
-        subject_view v;
-        st = subject_frames(d, s, theta, nd, &v);
-        hs__lp ls;
-        memset(&ls, 0, sizeof ls);
-        double *Vs = hs__alloc(nv3, sizeof(double), "subject start"), Ls[75];
-        if (!Vs && st == HS_OK) st = HS_ERR_NO_MEMORY;
-        if (st == HS_OK) {
-            for (size_t q = 0; q < nv3; q++) Vs[q] = scale[s] * tmpl->basis_v[q];
-            for (int q = 0; q < 75; q++) Ls[q] = scale[s] * tmpl->basis_l[q];
-            st = hs__lp_setup(&ls, tmpl, surf, t, &v.d, 1, Vs, Ls, tmpl->skin_w, NULL);
-            if (st == HS_OK) ls.cscale[0] = ls.cscale0 = scale[s];
-        }
-        free(Vs);
-        if (st == HS_OK) {
-            ls.robust_scale = o->robust_scale;
-            ls.w_lap *= o->smoothness;
-            memcpy(ls.face, face + v.n0, sizeof(int32_t) * v.d.N);
-            memcpy(ls.ab, ab + 2 * v.n0, sizeof(double) * 2 * v.d.N);
-            char name[64];
-            snprintf(name, sizeof name, "subject fit %d/%d", s + 1, S);
-            st = hs__lp_stage(&ls, pose_free | HS__FREE_CORR | HS__FREE_BASIS | HS__FREE_JOINTS, 2,
-                              o->iterations, name, run);
-        }
-        if (st == HS_OK && residual) {
-            double mean, median, p95;
-            hs__lp_point_errors(&ls, &mean, &median, &p95);
-            res_sum += median;
-        }
-        if (st == HS_OK) {
-            hs__lp_get_basis(&ls, X + (size_t)s * D, X + (size_t)s * D + nv3);
-            memcpy(theta + (size_t)v.f0 * nd, ls.theta, sizeof(double) * (size_t)v.d.F * nd);
-            memcpy(face + v.n0, ls.face, sizeof(int32_t) * v.d.N);
-            memcpy(ab + 2 * v.n0, ls.ab, sizeof(double) * 2 * v.d.N);
-        }
-        hs__lp_free_state(&ls);
-        subject_view_free(&v);
-    }
+    for (int s = 0; s < S; s++) res_sum += median[s]; /* in subject order: the same sum at any thread count */
     if (residual) *residual = S > 0 ? res_sum / S : 0;
+    free(median);
     return st;
 }
 
@@ -323,23 +348,34 @@ static hs_status template_model(const hs_model *tmpl, const char *meta, hs_model
  * first's prior) 4.2 -> 3.8 deg; the subjects are then completed again with
  * these poses held (a free pose drifts back: 6.7 deg), and PCA'd again.
  * Validation subjects 3000-3019, PCA: 1.46 -> 1.40 mm; IK 5.2 -> 4.8 deg. */
+typedef struct repose_ctx {
+    const hs_model *m;
+    const hs__frames *d;
+    double *theta;
+} repose_ctx;
+
+static hs_status repose_one(void *user, int s, hs__run *run) {
+    const repose_ctx *c = user;
+    const int nd = c->m->ndof;
+    subject_view v;
+    hs__fit_result res;
+    memset(&res, 0, sizeof res);
+    hs_status st = subject_frames(c->d, s, c->theta, nd, &v);
+    if (st == HS_OK) st = hs__fit_frames(c->m, &v.d, run, HS__FIT_ITERATIONS, 1.0, &res);
+    if (st == HS_OK) memcpy(c->theta + (size_t)v.f0 * nd, res.theta, sizeof(double) * (size_t)v.d.F * nd);
+    hs__fit_result_free(&res);
+    subject_view_free(&v);
+    return st;
+}
+
 static hs_status repose_frames(const hs_model *tmpl, int K, const double *Vb, const double *Lb, const double *beta,
                                const hs__frames *d, double *theta, hs__run *run) {
     hs_model *m = NULL;
     HS_TRY(make_model(tmpl, K, Vb, Lb, tmpl->skin_w, beta, d->S, theta, d->F, NULL, &m));
     run->nested = 1;
-    hs_status st = HS_OK;
-    for (int s = 0; s < d->S && st == HS_OK; s++) {
-        subject_view v;
-        hs__fit_result res;
-        memset(&res, 0, sizeof res);
-        st = subject_frames(d, s, theta, tmpl->ndof, &v);
-        if (st == HS_OK) st = hs__fit_frames(m, &v.d, run, HS__FIT_ITERATIONS, 1.0, &res);
-        if (st == HS_OK)
-            memcpy(theta + (size_t)v.f0 * tmpl->ndof, res.theta, sizeof(double) * (size_t)v.d.F * tmpl->ndof);
-        hs__fit_result_free(&res);
-        subject_view_free(&v);
-    }
+    repose_ctx c = {m, d, theta};
+    /* (each subject's fit is a pose stage and, for K > 1, a shape stage) */
+    hs_status st = hs__run_jobs(d->S, K > 1 ? 2 : 1, repose_one, &c, run);
     run->nested = 0;
     hs_model_destroy(m);
     return st;
@@ -502,9 +538,10 @@ hs_status hs__learn_frames(const hs_model *tmpl, const hs__frames *d, const hs_l
             st = pca_form(K, nv, S, Vb, Lb, lp.beta, X, basis);
         }
         if (st == HS_OK) {
+            /* (no timing here: the same data and options give the same file) */
             snprintf(meta, sizeof meta, "{\"method\": \"%s\", \"components\": %d, \"subjects\": %d, \"frames\": %d, "
-                     "\"points\": %zu, \"residual_mm\": %.3f, \"smoothness\": %.3g, \"seconds\": %.1f}", mname, K,
-                     S, d->F, d->N, 1e3 * residual, o.smoothness, hs__now() - run->t0);
+                     "\"points\": %zu, \"residual_mm\": %.3f, \"smoothness\": %.3g}", mname, K, S, d->F, d->N,
+                     1e3 * residual, o.smoothness);
             st = make_model(tmpl, K, Vb, Lb, lp.W, lp.beta, S, lp.theta, d->F, meta, out);
         }
         hs__lp_free_state(&lp);

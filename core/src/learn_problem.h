@@ -82,6 +82,7 @@ typedef struct hs__lp {
     double *W;     /* nv * 4: skin weights (the model's joint slots) */
     double *beta;  /* S * K: beta[s*K] == 1 (the mean), the rest free */
     double *theta; /* F * ndof */
+    double *unknowns; /* owns theta, beta, V, W, L and cscale (one allocation, learn_state.c) */
     double *cscale; /* K: the template-shape scale of each component in the shape regularizers */
     double cscale0; /* where the mean's scale c_1 is held (weakly) */
 

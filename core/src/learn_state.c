@@ -37,9 +37,8 @@ void hs__lp_default_weights(hs__lp *lp) {
 void hs__lp_free_state(hs__lp *lp) {
     hs__lp_free_caches(lp);
     hs__lp_free_stencil_memo(lp);
-    free(lp->face); free(lp->ab); free(lp->V); free(lp->L); free(lp->W); free(lp->beta); free(lp->theta);
-    free(lp->cscale);
-    lp->cscale = NULL;
+    free(lp->face); free(lp->ab); free(lp->unknowns);
+    lp->unknowns = lp->cscale = NULL;
     if (lp->point_weight == lp->trim_weight) lp->point_weight = NULL;
     free(lp->trim_weight);
     lp->trim_weight = NULL;
@@ -67,16 +66,25 @@ hs_status hs__lp_setup(hs__lp *lp, const hs_model *tmpl, const hs_surface *surf,
     hs__lp_default_weights(lp);
     lp->face = hs__calloc(d->N, sizeof(int32_t), "correspondence faces");
     lp->ab = hs__calloc(2 * d->N, sizeof(double), "correspondences");
-    lp->V = hs__alloc((size_t)nv * 3 * K, sizeof(double), "shape basis");
-    lp->L = hs__alloc((size_t)HS_NUM_JOINTS * 3 * K, sizeof(double), "joint basis");
-    lp->W = hs__alloc((size_t)nv * 4, sizeof(double), "skin weights");
-    lp->beta = hs__calloc((size_t)d->S * K, sizeof(double), "shape coefficients");
-    lp->theta = hs__alloc((size_t)d->F * nd, sizeof(double), "poses");
-    lp->cscale = hs__calloc((size_t)K, sizeof(double), "component scales");
-    if (!lp->face || !lp->ab || !lp->V || !lp->L || !lp->W || !lp->beta || !lp->theta || !lp->cscale) {
+    /* The solver's unknowns but the correspondences, in one allocation in a
+     * fixed order. Why: Ceres orders the parameter blocks of an elimination
+     * group by their addresses, and that order sets the rounding of every
+     * step; with separate allocations it followed the heap's layout, which
+     * the scan-loading threads change from run to run, so the same data
+     * and options learned a different model each time. */
+    const size_t n_theta = (size_t)d->F * nd, n_beta = (size_t)d->S * K, n_V = (size_t)nv * 3 * K,
+                 n_W = (size_t)nv * 4, n_L = (size_t)HS_NUM_JOINTS * 3 * K;
+    lp->unknowns = hs__calloc(n_theta + n_beta + n_V + n_W + n_L + (size_t)K, sizeof(double), "unknowns");
+    if (!lp->face || !lp->ab || !lp->unknowns) {
         hs__lp_free_state(lp);
         return HS_ERR_NO_MEMORY;
     }
+    lp->theta = lp->unknowns;
+    lp->beta = lp->theta + n_theta;
+    lp->V = lp->beta + n_beta;
+    lp->W = lp->V + n_V;
+    lp->L = lp->W + n_W;
+    lp->cscale = lp->L + n_L;
     for (int k = 0; k < K; k++) {
         for (int i = 0; i < nv; i++)
             for (int e = 0; e < 3; e++) lp->V[(size_t)i * 3 * K + 3 * k + e] = V[(size_t)k * 3 * nv + 3 * i + e];

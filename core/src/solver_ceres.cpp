@@ -557,7 +557,15 @@ hs_status solve(hs__lp *lp, const hs__solve_config *cfg, hs__solve_report *rep) 
     so.minimizer_type = ceres::TRUST_REGION;
     so.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
     so.max_num_iterations = cfg->max_iterations;
-    so.num_threads = std::max(1, cfg->threads);
+    /* Ceres itself on one thread; the threads are the evaluation
+     * callback's (posing every frame's mesh) and the re-anchoring's. Why:
+     * Ceres' threads sum the gradient and the Schur complement in the order
+     * they happen to run, so learning gave a different model on every run;
+     * on one thread it is reproducible at any `threads`, and on the
+     * standard problem faster too (2 Ceres threads: 168-171 s, 1: 137-154
+     * s, bench_learn on 2 cores; its eliminator's locking costs more than
+     * the second thread brings). */
+    so.num_threads = 1;
     so.minimizer_progress_to_stdout = false;
     so.logging_type = ceres::SILENT;
     so.function_tolerance = cfg->function_tolerance > 0 ? cfg->function_tolerance : 1e-7;

@@ -446,6 +446,57 @@ static void test_learn_noise_adaptive(void) {
     tu_rm_rf(root);
 }
 
+/* Learning is reproducible: the same data and options give a byte-identical
+ * model file at any thread count, however the heap is laid out. Ceres
+ * orders a Schur group's parameter blocks by address, so unknowns in
+ * separate allocations made every step's rounding, and the model, depend on
+ * where malloc put them; and Ceres' own threads sum in the order they run.
+ * Here the first run learns on one thread, the second on two with a
+ * fragmented heap. */
+static void test_learn_deterministic(void) {
+    char root[64];
+    snprintf(root, sizeof root, "/tmp/hs_test_det_XXXXXX");
+    if (!mkdtemp(root)) { CHECK(0); return; }
+    hs_synth_options so = tu_synth_options(3, 2);
+    so.seed = 21;
+    CHECK_OK(hs_synth_dataset(root, &so, NULL, NULL));
+    hs_dataset *ds = NULL;
+    CHECK_OK(hs_dataset_open(root, &ds));
+    hs_learn_options lo;
+    memset(&lo, 0, sizeof lo);
+    lo.size = sizeof lo;
+    lo.components = 2;
+    lo.max_points = 200;
+    lo.iterations = 4;
+    unsigned char *file[2] = {NULL, NULL};
+    size_t size[2] = {0, 0};
+    void *hole[64] = {NULL};
+    for (int run = 0; run < 2; run++) {
+        if (run == 1) /* blocks of many sizes, every other one freed: a different layout */
+            for (int i = 0; i < 64; i++) hole[i] = malloc(1000 + 7919 * (size_t)i);
+        for (int i = 0; run == 1 && i < 64; i += 2) { free(hole[i]); hole[i] = NULL; }
+        hs_model *m = NULL;
+        lo.threads = 1 + run;
+        CHECK_OK(hs_learn(ds, &lo, NULL, NULL, &m));
+        if (m) {
+            hs_model_save_memory(m, NULL, 0, &size[run]);
+            file[run] = malloc(size[run]);
+            CHECK_OK(hs_model_save_memory(m, file[run], size[run], &size[run]));
+        }
+        hs_model_destroy(m);
+    }
+    for (int i = 0; i < 64; i++) free(hole[i]);
+    size_t differ = 0;
+    if (file[0] && file[1] && size[0] == size[1])
+        for (size_t q = 0; q < size[0]; q++) differ += file[0][q] != file[1][q];
+    CHECKF(size[0] == size[1] && size[0] > 0 && differ == 0, "two learns of the same data (1 and 2 threads): %zu / %zu bytes, %zu differ",
+           size[0], size[1], differ);
+    free(file[0]);
+    free(file[1]);
+    hs_dataset_destroy(ds);
+    tu_rm_rf(root);
+}
+
 int main(void) {
     RUN(test_learn_arguments);
     RUN(test_data_jacobians);
@@ -453,5 +504,6 @@ int main(void) {
     RUN(test_fit_template_frames);
     RUN(test_learn_end_to_end);
     RUN(test_learn_noise_adaptive);
+    RUN(test_learn_deterministic);
     return test_summary();
 }
