@@ -514,6 +514,16 @@ hs_status hs__learn_frames(const hs_model *tmpl, const hs__frames *d, const hs_l
         lp.robust_scale = o.robust_scale;
         lp.w_smooth *= o.smoothness;
         lp.w_lap *= o.smoothness;
+        /* The bone term with each subject's weight: a subject's completion
+         * (step 2) holds its joints to its mesh with w_bone; summed over the
+         * subjects that is sum_s |sum_k beta_sk r_k|^2 ~ S sum_k |r_k|^2 for
+         * coefficients of unit spread (r_k: mode k's bone residual), so per
+         * mode the weight is sqrt(S) w_bone. With w_bone alone the data,
+         * pooled over S subjects, pulled the modes' joints off their meshes:
+         * validation subjects' L(beta) 5.15 mm from the true joints against
+         * the PCA baseline's 4.71 (w_bone x 0.25 / 4: 6.29 / 4.67 mm, fits
+         * 1.463 / 1.413 mm against 1.442). */
+        lp.w_bone *= sqrt((double)S);
         memcpy(lp.face, face, sizeof(int32_t) * d->N);
         memcpy(lp.ab, ab, sizeof(double) * 2 * d->N);
         unsigned fr = HS__FREE_THETA | HS__FREE_BETA | HS__FREE_BASIS | HS__FREE_JOINTS | HS__FREE_CORR;
