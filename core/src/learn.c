@@ -158,6 +158,17 @@ static hs_status pca(int S, size_t D, const double *X, int K, double *basis, dou
  * validation subjects (docs/learning.md). */
 #ifndef HS__W_KEYPOINTS
 #define HS__W_KEYPOINTS 300.0
+
+/* The joint stage's basis smoothness and mean-shape Laplacian weights, times
+ * the completions' (both scaled by the smoothness). Chosen on the validation
+ * subjects 3000-3019 (fits from 2 frames, with the bone weight sqrt(S)):
+ * x1 / 1.5 / 2 / 3 / 4.5: 1.414 / 1.392 / 1.385 / 1.413 / 1.414 mm; x2 held on
+ * subjects 5000-5039 (1.514 -> 1.441 mm) and 9000-9099 (1.517 -> 1.467),
+ * neutral shapes 1.291 -> 1.256 and 1.317 -> 1.289 mm. The weights were last
+ * set under an earlier schedule (before re-posing and the learned pose
+ * prior). The bones' per-subject argument (sqrt(S), ~4.5 here) is the x4.5
+ * row: the modes need less smoothing than each subject's free shape. */
+#define HS__JOINT_SHAPE_WEIGHT 2.0
 #endif
 
 /* PCA of the subjects' shapes X (S x D, D = 3 nv + 75) into the model
@@ -512,8 +523,8 @@ hs_status hs__learn_frames(const hs_model *tmpl, const hs__frames *d, const hs_l
         st = hs__lp_setup(&lp, tmpl, surf, &t, &dj, K, Vb, Lb, tmpl->skin_w, beta);
         if (st != HS_OK) goto done;
         lp.robust_scale = o.robust_scale;
-        lp.w_smooth *= o.smoothness;
-        lp.w_lap *= o.smoothness;
+        lp.w_smooth *= HS__JOINT_SHAPE_WEIGHT * o.smoothness;
+        lp.w_lap *= HS__JOINT_SHAPE_WEIGHT * o.smoothness;
         /* The bone term with each subject's weight: a subject's completion
          * (step 2) holds its joints to its mesh with w_bone; summed over the
          * subjects that is sum_s |sum_k beta_sk r_k|^2 ~ S sum_k |r_k|^2 for
