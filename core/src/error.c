@@ -8,8 +8,6 @@
 #include <stdio.h>
 #include <string.h>
 
-#define HS__ERROR_CAP 1024
-
 /* Thread-local, so concurrent calls on different threads (the add-on's worker
  * thread and Blender's main thread) never see each other's messages. */
 static _Thread_local char hs__last_error[HS__ERROR_CAP];

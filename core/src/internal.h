@@ -30,6 +30,8 @@ hs_status hs__error(hs_status status, const char *fmt, ...)
     __attribute__((format(printf, 2, 3)))
 #endif
     ;
+/* Capacity of the thread-local last-error message, bytes (error.c). */
+#define HS__ERROR_CAP 1024
 /* Clear this thread's last error (called at the start of public calls that
  * succeed, so a stale message never looks current). */
 void hs__clear_error(void);

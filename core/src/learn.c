@@ -158,6 +158,7 @@ static hs_status pca(int S, size_t D, const double *X, int K, double *basis, dou
  * validation subjects (docs/learning.md). */
 #ifndef HS__W_KEYPOINTS
 #define HS__W_KEYPOINTS 300.0
+#endif
 
 /* The joint stage's basis smoothness and mean-shape Laplacian weights, times
  * the completions' (both scaled by the smoothness). Chosen on the validation
@@ -169,7 +170,6 @@ static hs_status pca(int S, size_t D, const double *X, int K, double *basis, dou
  * prior). The bones' per-subject argument (sqrt(S), ~4.5 here) is the x4.5
  * row: the modes need less smoothing than each subject's free shape. */
 #define HS__JOINT_SHAPE_WEIGHT 2.0
-#endif
 
 /* PCA of the subjects' shapes X (S x D, D = 3 nv + 75) into the model
  * layout: V (K x 3nv) and L (K x 75) from the PCA basis (K x D scratch),
@@ -252,13 +252,15 @@ static hs_status complete_subjects(const hs_model *tmpl, hs_surface *surf, const
                                    double *theta, int32_t *face, double *ab, double *X, unsigned pose_free,
                                    hs__run *run, double *residual) {
     const int S = d->S;
-    double *median = hs__calloc((size_t)S, sizeof(double), "subject residuals");
-    if (!median) return HS_ERR_NO_MEMORY;
-    complete_ctx c = {tmpl, surf, t, d, o, scale, theta, ab, X, face, pose_free, residual ? median : NULL};
+    double *median = NULL;
+    if (residual && !(median = hs__calloc((size_t)S, sizeof(double), "subject residuals"))) return HS_ERR_NO_MEMORY;
+    complete_ctx c = {tmpl, surf, t, d, o, scale, theta, ab, X, face, pose_free, median};
     hs_status st = hs__run_jobs(S, 1, complete_one, &c, run);
-    double res_sum = 0;
-    for (int s = 0; s < S; s++) res_sum += median[s]; /* in subject order: the same sum at any thread count */
-    if (residual) *residual = S > 0 ? res_sum / S : 0;
+    if (residual) {
+        double sum = 0;
+        for (int s = 0; s < S; s++) sum += median[s]; /* in subject order: the same sum at any thread count */
+        *residual = S > 0 ? sum / S : 0;
+    }
     free(median);
     return st;
 }

@@ -19,15 +19,14 @@
 #include <string.h>
 
 #define HS__MAX_WORKERS 64
-#define HS__JOB_MESSAGE 1024
 
 typedef struct relay {
     hs__job_fn job;
     void *ctx;
     const hs__run *run; /* the caller's */
-    int n, stride;
+    int n, stride, workers;
     hs_status *status;                 /* n */
-    char (*message)[HS__JOB_MESSAGE];  /* n: the failed jobs' hs_last_error */
+    char (*message)[HS__ERROR_CAP];    /* n: the failed jobs' hs_last_error */
 
     pthread_mutex_t mu;
     pthread_cond_t cv;
@@ -42,9 +41,9 @@ typedef struct relay {
 } relay;
 
 /* The lowest job running now (under mu); n when none. */
-static int lowest_running(const relay *r, int workers) {
+static int lowest_running(const relay *r) {
     int lo = r->n;
-    for (int t = 0; t < workers; t++)
+    for (int t = 0; t < r->workers; t++)
         if (r->current[t] >= 0 && r->current[t] < lo) lo = r->current[t];
     return lo;
 }
@@ -52,7 +51,6 @@ static int lowest_running(const relay *r, int workers) {
 typedef struct poster {
     relay *r;
     int job;
-    int workers;
 } poster;
 
 /* A job's progress callback (on its worker): post, and answer the caller's cancel. */
@@ -61,7 +59,7 @@ static int post_progress(void *user, const hs_progress *p) {
     relay *r = ps->r;
     pthread_mutex_lock(&r->mu);
     const int cancel = r->cancelled;
-    if (!cancel && ps->job == lowest_running(r, ps->workers)) {
+    if (!cancel && ps->job == lowest_running(r)) {
         r->report = *p;
         snprintf(r->stage, sizeof r->stage, "%s", p->stage ? p->stage : "");
         snprintf(r->what, sizeof r->what, "%s", p->what ? p->what : "");
@@ -76,7 +74,7 @@ static int post_progress(void *user, const hs_progress *p) {
 
 typedef struct worker_arg {
     relay *r;
-    int index, workers;
+    int index;
 } worker_arg;
 
 static void *worker_main(void *arg) {
@@ -91,7 +89,7 @@ static void *worker_main(void *arg) {
         hs__run run = *r->run;
         run.stage_index = r->run->stage_index + i * r->stride;
         run.threads = 1;
-        poster ps = {r, i, w->workers};
+        poster ps = {r, i};
         if (run.progress) {
             run.progress = post_progress;
             run.user = &ps;
@@ -100,7 +98,7 @@ static void *worker_main(void *arg) {
         const hs_status st = r->job(r->ctx, i, &run);
         r->status[i] = st;
         if (st != HS_OK) {
-            snprintf(r->message[i], HS__JOB_MESSAGE, "%s", hs_last_error());
+            snprintf(r->message[i], HS__ERROR_CAP, "%s", hs_last_error());
             pthread_mutex_lock(&r->mu);
             r->stop = 1;
             pthread_mutex_unlock(&r->mu);
@@ -138,6 +136,7 @@ hs_status hs__run_jobs(int n, int stride, hs__job_fn job, void *ctx, hs__run *ru
     r.run = run;
     r.n = n;
     r.stride = stride;
+    r.workers = workers;
     r.status = hs__calloc((size_t)n, sizeof *r.status, "job statuses");
     r.message = hs__calloc((size_t)n, sizeof *r.message, "job messages");
     if (!r.status || !r.message) {
@@ -153,7 +152,7 @@ hs_status hs__run_jobs(int n, int stride, hs__job_fn job, void *ctx, hs__run *ru
     worker_arg args[HS__MAX_WORKERS];
     int started = 0;
     for (int t = 0; t < workers; t++) {
-        args[t] = (worker_arg){&r, t, workers};
+        args[t] = (worker_arg){&r, t};
         pthread_mutex_lock(&r.mu);
         r.running++;
         pthread_mutex_unlock(&r.mu);
