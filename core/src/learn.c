@@ -152,7 +152,7 @@ static hs_status pca(int S, size_t D, const double *X, int K, double *basis, dou
 #ifndef HS__W_POSE_LEARNED
 #define HS__W_POSE_LEARNED 6.0
 #endif
-/* Weight of the sidecar's rough keypoints in fits, per metre: residual
+/* Weight of the sidecar's rough keypoints in fits and learning, per metre: residual
  * w_kp (g_j - k_j) next to data residuals in mm, i.e. keypoints with an
  * error of ~1000 / w_kp mm at the data term's scale. Chosen on the
  * validation subjects (docs/learning.md). */
@@ -225,6 +225,7 @@ static hs_status complete_one(void *user, int s, hs__run *run) {
     if (st == HS_OK) {
         ls.robust_scale = c->o->robust_scale;
         ls.w_lap *= c->o->smoothness;
+        ls.w_kp = HS__W_KEYPOINTS; /* evidence of the subject's joints (why: at the joint fit) */
         memcpy(ls.face, c->face + v.n0, sizeof(int32_t) * v.d.N);
         memcpy(ls.ab, c->ab + 2 * v.n0, sizeof(double) * 2 * v.d.N);
         char name[64];
@@ -537,6 +538,14 @@ hs_status hs__learn_frames(const hs_model *tmpl, const hs__frames *d, const hs_l
          * the PCA baseline's 4.71 (w_bone x 0.25 / 4: 6.29 / 4.67 mm, fits
          * 1.463 / 1.413 mm against 1.442). */
         lp.w_bone *= sqrt((double)S);
+        /* The frames' keypoints weigh in as in fits (and in the completions),
+         * with the joint basis free: they are the only direct evidence of
+         * where the joints are, and the fits pull L(beta) to them. Held-out
+         * subjects 3000-3019 / 5000-5039 / 9000-9099, joint model 1.385 /
+         * 1.441 / 1.467 -> 1.362 / 1.432 / 1.449 mm (PCA baseline, its
+         * completions with them: 1.405 / 1.423 / 1.453 -> 1.394 / 1.422 /
+         * 1.448); training poses 3.83 -> 3.47 deg from the truth. */
+        lp.w_kp = HS__W_KEYPOINTS;
         memcpy(lp.face, face, sizeof(int32_t) * d->N);
         memcpy(lp.ab, ab, sizeof(double) * 2 * d->N);
         unsigned fr = HS__FREE_THETA | HS__FREE_BETA | HS__FREE_BASIS | HS__FREE_JOINTS | HS__FREE_CORR;

@@ -356,11 +356,12 @@ void hs__lp_pose_residuals(const hs__lp *lp, const double *th, double *r, double
 }
 
 int hs__lp_keypoint_residuals(const hs__lp *lp, int f, const double *th, double *r, double *J_theta,
-                              double *J_beta) {
+                              double *J_beta, double *J_L) {
     const int nd = lp->ndof, K = lp->K, nc = 3 * HS_NUM_JOINTS;
     memset(r, 0, sizeof(double) * nc);
     if (J_theta) memset(J_theta, 0, sizeof(double) * (size_t)nc * nd);
     if (J_beta && K > 1) memset(J_beta, 0, sizeof(double) * (size_t)nc * (K - 1));
+    if (J_L) memset(J_L, 0, sizeof(double) * (size_t)nc * nc);
     if (!lp->kp || !lp->kp_present || !(lp->w_kp > 0)) return 0;
     const int8_t *present = lp->kp_present + (size_t)f * HS_NUM_JOINTS;
     const double *k = lp->kp + (size_t)f * nc, *L = lp->cache[f].L, w = lp->w_kp;
@@ -372,8 +373,12 @@ int hs__lp_keypoint_residuals(const hs__lp *lp, int f, const double *th, double 
         if (!present[j]) continue;
         used++;
         for (int c = 0; c < 3; c++) r[3 * j + c] = w * (fk.g[3 * j + c] - k[3 * j + c]);
-        if (!J_theta && !J_beta) continue;
-        hs__fk_joint_jacobians(lp->model, &fk, th, j, Jt, J_beta && K > 1 ? JL : NULL);
+        const int want_L = J_L || (J_beta && K > 1);
+        if (!J_theta && !want_L) continue;
+        hs__fk_joint_jacobians(lp->model, &fk, th, j, Jt, want_L ? JL : NULL);
+        if (J_L)
+            for (int c = 0; c < 3; c++)
+                for (int q = 0; q < nc; q++) J_L[(size_t)(3 * j + c) * nc + q] = w * JL[c * nc + q];
         if (J_theta)
             for (int c = 0; c < 3; c++)
                 for (int d = 0; d < nd; d++) J_theta[(size_t)(3 * j + c) * nd + d] = w * Jt[c * nd + d];

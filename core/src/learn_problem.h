@@ -103,7 +103,7 @@ typedef struct hs__lp {
     double w_pose_learned;
     /* the frames' rough keypoints (F * 75, F * 25 flags; NULL: none) and
      * their weight: residuals w_kp (g_j(theta_f, L(beta_s)) - k_fj) for each
-     * given joint j; 0 turns the term off (learning) */
+     * given joint j; 0 turns the term off */
     const double *kp;
     const int8_t *kp_present;
     double w_kp;
@@ -170,12 +170,13 @@ void hs__lp_data_residual(const hs__lp *lp, size_t n, const double *ab, const in
 void hs__lp_pose_residuals(const hs__lp *lp, const double *theta, double *r, double *J);
 /* The keypoint terms of frame f at theta (ndof values) and the frame's
  * cached L(beta_s): 75 residuals, 3 per joint (0 for a joint the sidecar
- * does not give, or when lp->w_kp is 0); J_theta (75 x ndof) and J_beta
- * (75 x (K - 1), the free components) their Jacobians, each may be NULL.
- * Returns the number of joints with residuals. One definition for both
- * solvers. */
+ * does not give, or when lp->w_kp is 0); J_theta (75 x ndof), J_beta
+ * (75 x (K - 1), the free components) and J_L (75 x 75: with respect to
+ * the rest joints L(beta_s) themselves, for learning the joint basis) their
+ * Jacobians, each may be NULL. Returns the number of joints with residuals.
+ * One definition for both solvers. */
 int hs__lp_keypoint_residuals(const hs__lp *lp, int f, const double *theta, double *r, double *J_theta,
-                              double *J_beta);
+                              double *J_beta, double *J_L);
 
 /* Unique vertices of a raw stencil (raw entries sidx): fills map (raw) and
  * idx, returns the unique count. */

@@ -61,7 +61,7 @@ hs_status hs__lp_setup(hs__lp *lp, const hs_model *tmpl, const hs_surface *surf,
     lp->T = t->T; lp->lapT = t->lapT; lp->nbr_off = t->nbr_off; lp->nbr = t->nbr;
     lp->jr_off = t->jr_off; lp->jr_idx = t->jr_idx; lp->jr_w = t->jr_w; lp->jr_o = t->jr_o;
     lp->W_tmpl = tmpl->skin_w; lp->pose_mu = t->pose_mu; lp->pose_sigma = t->pose_sigma;
-    lp->kp = d->kp; lp->kp_present = d->kp_present; /* weighed only where w_kp > 0 (fits) */
+    lp->kp = d->kp; lp->kp_present = d->kp_present; /* weighed only where w_kp > 0 */
     lp->edges = t->edges; lp->n_edges = t->n_edges;
     hs__lp_default_weights(lp);
     lp->face = hs__calloc(d->N, sizeof(int32_t), "correspondence faces");

@@ -273,18 +273,28 @@ class PoseCost : public ceres::CostFunction {
  * beta; L(beta) comes from the frame cache (the evaluation callback's). */
 class KeypointCost : public ceres::CostFunction {
   public:
-    KeypointCost(const hs__lp *lp, const ThetaLayout &tl, int f) : lp_(lp), tl_(tl), f_(f) {
+    /* blocks: the frame's pose groups, its subject's beta (K > 1), and with
+     * joints the 25 joint blocks L_1..L_K of the joint basis */
+    KeypointCost(const hs__lp *lp, const ThetaLayout &tl, int f, bool joints)
+        : lp_(lp), tl_(tl), f_(f), joints_(joints) {
         set_num_residuals(3 * HS_NUM_JOINTS);
         for (int g = 0; g < tl.ng; g++) mutable_parameter_block_sizes()->push_back(tl.size[g]);
         if (lp->K > 1) mutable_parameter_block_sizes()->push_back(lp->K - 1);
+        if (joints)
+            for (int m = 0; m < HS_NUM_JOINTS; m++) mutable_parameter_block_sizes()->push_back(3 * lp->K);
     }
     bool Evaluate(double const *const *params, double *r, double **J) const override {
         const int nd = lp_->ndof, K = lp_->K, nr = 3 * HS_NUM_JOINTS;
         double th[HS__MAX_DOFS];
         for (int g = 0; g < tl_.ng; g++) std::memcpy(th + tl_.start[g], params[g], sizeof(double) * (size_t)tl_.size[g]);
         const bool want_beta = J && K > 1 && J[tl_.ng];
-        std::vector<double> Jt(J ? (size_t)nr * nd : 0), Jb(want_beta ? (size_t)nr * (K - 1) : 0);
-        hs__lp_keypoint_residuals(lp_, f_, th, r, J ? Jt.data() : nullptr, want_beta ? Jb.data() : nullptr);
+        const int l0 = tl_.ng + (K > 1 ? 1 : 0); /* the first joint block */
+        bool want_L = false;
+        for (int m = 0; J && joints_ && m < HS_NUM_JOINTS; m++) want_L = want_L || J[l0 + m];
+        std::vector<double> Jt(J ? (size_t)nr * nd : 0), Jb(want_beta ? (size_t)nr * (K - 1) : 0),
+            JL(want_L ? (size_t)nr * nr : 0);
+        hs__lp_keypoint_residuals(lp_, f_, th, r, J ? Jt.data() : nullptr, want_beta ? Jb.data() : nullptr,
+                                  want_L ? JL.data() : nullptr);
         if (!J) return true;
         for (int g = 0; g < tl_.ng; g++) {
             if (!J[g]) continue;
@@ -293,6 +303,17 @@ class KeypointCost : public ceres::CostFunction {
                 std::memcpy(J[g] + (size_t)row * gs, Jt.data() + (size_t)row * nd + g0, sizeof(double) * (size_t)gs);
         }
         if (want_beta) std::memcpy(J[tl_.ng], Jb.data(), sizeof(double) * Jb.size());
+        if (want_L) { /* L(beta_s)[m] = sum_k beta_sk L_k[m]: joint m's block is (L_1[m], .., L_K[m]) */
+            const double *beta = lp_->beta + (size_t)lp_->frame_subject[f_] * K;
+            for (int m = 0; m < HS_NUM_JOINTS; m++) {
+                double *Jm = J[l0 + m];
+                if (!Jm) continue;
+                for (int row = 0; row < nr; row++)
+                    for (int k = 0; k < K; k++)
+                        for (int c = 0; c < 3; c++)
+                            Jm[(size_t)row * 3 * K + 3 * k + c] = JL[(size_t)row * nr + 3 * m + c] * beta[k];
+            }
+        }
         return true;
     }
 
@@ -300,6 +321,7 @@ class KeypointCost : public ceres::CostFunction {
     const hs__lp *lp_;
     const ThetaLayout &tl_;
     int f_;
+    bool joints_;
 };
 
 class Callback : public ceres::EvaluationCallback {
@@ -484,10 +506,11 @@ hs_status solve(hs__lp *lp, const hs__solve_config *cfg, hs__solve_report *rep) 
             for (int g = 0; g < tl.ng; g++) bl.push_back(Tblk(f, g));
             problem.AddResidualBlock(new PoseCost(lp, tl), nullptr, bl);
         }
-    if ((fr & HS__FREE_THETA) && lp->w_kp > 0 && lp->kp) {
-        /* keypoints weigh in only where the model is fixed (fits): with
-         * free joint bases their residuals would depend on L_k too */
-        if (!model_fixed) return hs__error(HS_ERR_INTERNAL, "hs__solve: keypoint terms need a fixed model");
+    if ((fr & (HS__FREE_THETA | HS__FREE_BETA | HS__FREE_JOINTS)) && lp->w_kp > 0 && lp->kp) {
+        /* the keypoints depend on the pose, beta and the joint basis (not on
+         * the mesh): with free joints they are evidence of where the
+         * joints are */
+        const bool joints = (fr & HS__FREE_JOINTS) != 0;
         for (int f = 0; f < lp->F; f++) {
             bool any = false;
             for (int j = 0; j < HS_NUM_JOINTS; j++) any = any || lp->kp_present[(size_t)f * HS_NUM_JOINTS + j];
@@ -495,7 +518,9 @@ hs_status solve(hs__lp *lp, const hs__solve_config *cfg, hs__solve_report *rep) 
             std::vector<double *> bl;
             for (int g = 0; g < tl.ng; g++) bl.push_back(Tblk(f, g));
             if (K > 1) bl.push_back(Bblk(lp->frame_subject[f]));
-            problem.AddResidualBlock(new KeypointCost(lp, tl, f), nullptr, bl);
+            if (joints)
+                for (int m = 0; m < HS_NUM_JOINTS; m++) bl.push_back(Lblk(m));
+            problem.AddResidualBlock(new KeypointCost(lp, tl, f, joints), nullptr, bl);
         }
     }
     if (fr & HS__FREE_WEIGHTS) {

@@ -214,7 +214,7 @@ static void for_each_prior_row(small_ws *w, row_fn fn, void *ctx) {
     if ((w->free & HS__FREE_THETA) && lp->w_kp > 0 && lp->kp)
         for (int f = 0; f < lp->F; f++) {
             double r[3 * HS_NUM_JOINTS];
-            if (!hs__lp_keypoint_residuals(lp, f, lp->theta + (size_t)f * nd, r, w->Jkt, beta_free ? w->Jkb : NULL))
+            if (!hs__lp_keypoint_residuals(lp, f, lp->theta + (size_t)f * nd, r, w->Jkt, beta_free ? w->Jkb : NULL, NULL))
                 continue;
             const int s = lp->frame_subject[f];
             for (int q = 0; q < 3 * HS_NUM_JOINTS; q++) {

@@ -176,28 +176,35 @@ static void test_small_solver_matches_ceres(void) {
     int32_t *face0 = malloc(sizeof(int32_t) * N);
     unsigned frees[2] = {HS__FREE_THETA | HS__FREE_CORR, HS__FREE_THETA | HS__FREE_BETA | HS__FREE_CORR};
     CHECK(d.kp_present[0] && d.kp_present[HS_NUM_JOINTS]); /* the frames' keypoints were kept */
-    { /* the keypoint term's Jacobians against central differences (theta of frame 1, beta) */
+    { /* the keypoint term's Jacobians against central differences (theta of
+       * frame 1, beta, and the rest joints: with beta_s = (1, 0, 0), L(beta_s)
+       * moves with the mean's joint block L_1 one for one) */
         lp.w_kp = 300;
         const int nd = lp.ndof, nr = 3 * HS_NUM_JOINTS;
-        double r0[75], rp[75], rm[75], Jt[75 * HS__MAX_DOFS], Jb[75 * 2], worst = 0;
+        double r0[75], rp[75], rm[75], Jt[75 * HS__MAX_DOFS], Jb[75 * 2], JL[75 * 75], worst = 0;
         double *th = lp.theta + nd;
         hs__lp_prepare_frames(&lp, 0, lp.F, false);
-        CHECK(hs__lp_keypoint_residuals(&lp, 1, th, r0, Jt, Jb) > 5);
-        for (int c = 0; c < nd + 2; c++) {
-            double *q = c < nd ? &th[c] : &lp.beta[1 + (c - nd)], old = *q, h = 1e-6;
-            *q = old + h; hs__lp_prepare_frames(&lp, 0, lp.F, false); hs__lp_keypoint_residuals(&lp, 1, th, rp, NULL, NULL);
-            *q = old - h; hs__lp_prepare_frames(&lp, 0, lp.F, false); hs__lp_keypoint_residuals(&lp, 1, th, rm, NULL, NULL);
+        CHECK(hs__lp_keypoint_residuals(&lp, 1, th, r0, Jt, Jb, JL) > 5);
+        for (int c = 0; c < nd + 2 + nr; c++) {
+            double *q = c < nd ? &th[c] : c < nd + 2 ? &lp.beta[1 + (c - nd)]
+                                                     : &lp.L[(size_t)(c - nd - 2) / 3 * 3 * lp.K + (c - nd - 2) % 3];
+            double old = *q, h = 1e-6;
+            *q = old + h; hs__lp_prepare_frames(&lp, 0, lp.F, false); hs__lp_keypoint_residuals(&lp, 1, th, rp, NULL, NULL, NULL);
+            *q = old - h; hs__lp_prepare_frames(&lp, 0, lp.F, false); hs__lp_keypoint_residuals(&lp, 1, th, rm, NULL, NULL, NULL);
             *q = old;
             for (int i = 0; i < nr; i++) {
-                const double fd = (rp[i] - rm[i]) / (2 * h), an = c < nd ? Jt[i * nd + c] : Jb[i * 2 + (c - nd)];
+                const double fd = (rp[i] - rm[i]) / (2 * h);
+                const double an = c < nd ? Jt[i * nd + c] : c < nd + 2 ? Jb[i * 2 + (c - nd)] : JL[i * nr + (c - nd - 2)];
                 worst = fmax(worst, fabs(fd - an) / fmax(fabs(an), 1.0));
             }
         }
-        double jb = 0;
+        double jb = 0, jl = 0;
         for (int i = 0; i < nr * 2; i++) jb = fmax(jb, fabs(Jb[i]));
+        for (int i = 0; i < nr * nr; i++) jl = fmax(jl, fabs(JL[i]));
         CHECK(jb > 1e-3); /* the modes move the joints: the beta columns are tested, not zero */
+        CHECK(jl > 1e-3);
         hs__lp_prepare_frames(&lp, 0, lp.F, false);
-        fprintf(stderr, "  keypoint term: worst Jacobian error %.3g (theta and beta)\n", worst);
+        fprintf(stderr, "  keypoint term: worst Jacobian error %.3g (theta, beta and the rest joints)\n", worst);
         CHECKF(worst < 1e-5, "keypoint Jacobian error %.3g", worst);
     }
     for (int c4 = 0; c4 < 4; c4++) {
