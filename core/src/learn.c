@@ -599,8 +599,16 @@ done:
 #ifndef HS__FIT_STAGE_TOLERANCE
 #define HS__FIT_STAGE_TOLERANCE 3e-4
 #endif
+/* Rounds (one step each) of a fit's pose stage, at most: the stage
+ * tolerance ends it before 20 (30: within 0.01 mm). 6 stopped it before
+ * it had converged. Held-out subjects 3000-3019 / 5000-5039 / 9000-9099,
+ * posed mm, 6 -> 20 rounds, the models relearned (their re-posing fits have
+ * the same rounds): template 1.743 / 1.850 / 1.985 -> 1.565 / 1.652 /
+ * 1.817, PCA 1.394 / 1.422 / 1.448 -> 1.389 / 1.413 / 1.432, joint 1.362 /
+ * 1.432 / 1.449 -> 1.347 / 1.416 / 1.425. A fit takes 16 % more
+ * instructions (callgrind, bench_fit). */
 #ifndef HS__FIT_POSE_ROUNDS
-#define HS__FIT_POSE_ROUNDS 6
+#define HS__FIT_POSE_ROUNDS 20
 #endif
 #ifndef HS__FIT_SHAPE_ROUNDS
 #define HS__FIT_SHAPE_ROUNDS 8
