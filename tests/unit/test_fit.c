@@ -5,7 +5,8 @@
  * (NULLs, counts, missing or malformed frames, a frame with no hand points,
  * the wrong model for a report, an unwritable report path) gives a clear
  * error; and the small-problem solver (solver_small.c) minimizes the same
- * energy as the Ceres adapter, as well.
+ * energy as the Ceres adapter, as well; and the keypoint term, with the joint
+ * basis free (learning), moves the joints through each subject's beta.
  */
 #include "learn.h"
 #include "learn_solver.h"
@@ -269,6 +270,86 @@ static void test_small_solver_matches_ceres(void) {
     hs_model_destroy(m);
 }
 
+/* The keypoint term sum over frames of |r|^2 at the current state. */
+static double keypoint_cost(hs__lp *lp) {
+    hs__lp_prepare_frames(lp, 0, lp->F, false);
+    double c = 0, r[3 * HS_NUM_JOINTS];
+    for (int f = 0; f < lp->F; f++) {
+        hs__lp_keypoint_residuals(lp, f, lp->theta + (size_t)f * lp->ndof, r, NULL, NULL, NULL);
+        for (int i = 0; i < 3 * HS_NUM_JOINTS; i++) c += r[i] * r[i];
+    }
+    return c;
+}
+
+/* In learning the keypoints weigh in with the joint basis free (the Ceres
+ * adapter's keypoint cost with the L_k blocks, through beta_s): keypoints
+ * moved 6 mm pull the joints after them, each mode's by its beta_sk
+ * (L(beta) = L_1 + 0.8 L_2 - 0.6 L_3: L_2 after them, L_3 against);
+ * without the term (w_kp = 0) the same solve does not. */
+static void test_keypoints_pull_free_joints(void) {
+    hs_model *m = three_mode_model();
+    if (!m) return;
+    make_data("kpjoints", 0);
+    hs__frames d;
+    CHECK_OK(hs__frames_alloc(&d, 2, m->ndof));
+    d.S = 1;
+    for (int f = 0; f < 2; f++) {
+        char p[600];
+        snprintf(p, sizeof p, "%s/kpjoints/subject_2000/frame_%02d.json", root, f);
+        CHECK_OK(hs__frames_add_file(&d, m, p, 0, 400));
+    }
+    for (int f = 0; f < d.F; f++) /* the tracker saw every joint 6 mm to the side */
+        for (int j = 0; j < HS_NUM_JOINTS; j++) d.kp[(size_t)f * 75 + 3 * j] += 0.006;
+    hs__tables t;
+    CHECK_OK(hs__tables_build(m, &t));
+    hs_surface *surf = NULL;
+    CHECK_OK(hs_surface_create(m, &surf));
+    const double beta0[3] = {1, 0.8, -0.6};
+    double dL[2][3][75], cost0[2], cost1[2];
+    for (int with = 0; with < 2; with++) {
+        hs__lp lp;
+        memset(&lp, 0, sizeof lp);
+        CHECK_OK(hs__lp_setup(&lp, m, surf, &t, &d, 3, m->basis_v, m->basis_l, m->skin_w, beta0));
+        CHECK_OK(hs__lp_init_correspondences(&lp, 1));
+        double L0[75 * 3];
+        memcpy(L0, lp.L, sizeof L0);
+        lp.w_kp = 300;
+        cost0[with] = keypoint_cost(&lp);
+        lp.w_kp = with ? 300 : 0;
+        /* the bone and data terms hold the joints to the fixed mesh: off, or
+         * nearly (a zero data weight is not a valid robust kernel) */
+        lp.w_bone = 0;
+        lp.w_data *= 1e-3;
+        hs__solve_config cfg = {HS__FREE_JOINTS, 10, 1, 1e-12, 0, 0, NULL, NULL};
+        CHECK(!hs__solve_small_applies(&lp, cfg.free)); /* Ceres' */
+        hs__solve_report rep;
+        CHECK_OK(hs__solve(&lp, &cfg, &rep));
+        lp.w_kp = 300;
+        cost1[with] = keypoint_cost(&lp);
+        for (int q = 0; q < HS_NUM_JOINTS; q++) /* each mode's joint displacement (joint q's block: L_1..L_3) */
+            for (int k = 0; k < 3; k++)
+                for (int c = 0; c < 3; c++) dL[with][k][3 * q + c] = lp.L[q * 9 + 3 * k + c] - L0[q * 9 + 3 * k + c];
+        hs__lp_free_state(&lp);
+    }
+    double n[2][3] = {{0}}, d12 = 0, d13 = 0;
+    for (int w = 0; w < 2; w++)
+        for (int k = 0; k < 3; k++)
+            for (int i = 0; i < 75; i++) n[w][k] += dL[w][k][i] * dL[w][k][i];
+    for (int i = 0; i < 75; i++) { d12 += dL[1][0][i] * dL[1][1][i]; d13 += dL[1][0][i] * dL[1][2][i]; }
+    fprintf(stderr, "  keypoints 6 mm off: keypoint cost %.4g -> %.4g with the term (%.4g without); joints moved "
+            "%.2f / %.2f / %.2f mm rms (modes 1-3)\n", cost0[1], cost1[1], cost1[0],
+            1e3 * sqrt(n[1][0] / 25), 1e3 * sqrt(n[1][1] / 25), 1e3 * sqrt(n[1][2] / 25));
+    CHECK(cost1[1] < 0.7 * cost0[1]);
+    CHECK(cost1[0] > 0.9 * cost0[0]); /* (the data, at a thousandth of their weight, do not pull them there) */
+    CHECK(sqrt(n[1][0] / 25) > 0.001);
+    /* through beta: L_2 (beta 0.8) moves with L_1, L_3 (beta -0.6) against it */
+    CHECK(d12 > 0.5 * sqrt(n[1][0] * n[1][1]) && d13 < -0.5 * sqrt(n[1][0] * n[1][2]));
+    hs_surface_destroy(surf);
+    hs__tables_free(&t);
+    hs__frames_free(&d);
+    hs_model_destroy(m);
+}
+
 static void test_fit_bad_inputs(void) {
     hs_model *m = NULL;
     CHECK_OK(hs_model_create_template(&m));
@@ -346,6 +427,7 @@ int main(void) {
     RUN(test_fit_right_and_left);
     RUN(test_fit_bad_inputs);
     RUN(test_small_solver_matches_ceres);
+    RUN(test_keypoints_pull_free_joints);
     tu_rm_rf(root);
     return test_summary();
 }
