@@ -369,11 +369,11 @@ int hs__lp_keypoint_residuals(const hs__lp *lp, int f, const double *th, double 
     hs__fk_compute(lp->model, L, th, &fk);
     int used = 0;
     double Jt[3 * HS__MAX_DOFS], JL[3 * 3 * HS_NUM_JOINTS];
+    const int want_L = J_L || (J_beta && K > 1); /* (beta's Jacobian goes through L's) */
     for (int j = 0; j < HS_NUM_JOINTS; j++) {
         if (!present[j]) continue;
         used++;
         for (int c = 0; c < 3; c++) r[3 * j + c] = w * (fk.g[3 * j + c] - k[3 * j + c]);
-        const int want_L = J_L || (J_beta && K > 1);
         if (!J_theta && !want_L) continue;
         hs__fk_joint_jacobians(lp->model, &fk, th, j, Jt, want_L ? JL : NULL);
         if (J_L)

@@ -144,21 +144,27 @@ static hs_model *three_mode_model(void) {
     return m;
 }
 
+/* Frames 0 and 1 of a fresh synthetic subject (make_data's dataset name),
+ * 400 points each, loaded for model m into d. */
+static void two_frames(const hs_model *m, const char *name, hs__frames *d) {
+    make_data(name, 0);
+    CHECK_OK(hs__frames_alloc(d, 2, m->ndof));
+    d->S = 1;
+    for (int f = 0; f < 2; f++) {
+        char p[600];
+        frame_path(p, sizeof p, name, f);
+        CHECK_OK(hs__frames_add_file(d, m, p, 0, 400));
+    }
+}
+
 /* Both solvers from one starting point (poses alone, then poses + beta;
  * without and with the keypoint term): the same initial cost (the same
  * energy) and the same final cost (the same step rule) to 0.1 %. */
 static void test_small_solver_matches_ceres(void) {
     hs_model *m = three_mode_model();
     if (!m) return;
-    make_data("solver", 0);
     hs__frames d;
-    CHECK_OK(hs__frames_alloc(&d, 2, m->ndof));
-    d.S = 1;
-    for (int f = 0; f < 2; f++) {
-        char p[600];
-        frame_path(p, sizeof p, "solver", f);
-        CHECK_OK(hs__frames_add_file(&d, m, p, 0, 400));
-    }
+    two_frames(m, "solver", &d);
     hs__tables t;
     CHECK_OK(hs__tables_build(m, &t));
     hs_surface *surf = NULL;
@@ -289,15 +295,8 @@ static double keypoint_cost(hs__lp *lp) {
 static void test_keypoints_pull_free_joints(void) {
     hs_model *m = three_mode_model();
     if (!m) return;
-    make_data("kpjoints", 0);
     hs__frames d;
-    CHECK_OK(hs__frames_alloc(&d, 2, m->ndof));
-    d.S = 1;
-    for (int f = 0; f < 2; f++) {
-        char p[600];
-        snprintf(p, sizeof p, "%s/kpjoints/subject_2000/frame_%02d.json", root, f);
-        CHECK_OK(hs__frames_add_file(&d, m, p, 0, 400));
-    }
+    two_frames(m, "kpjoints", &d);
     for (int f = 0; f < d.F; f++) /* the tracker saw every joint 6 mm to the side */
         for (int j = 0; j < HS_NUM_JOINTS; j++) d.kp[(size_t)f * 75 + 3 * j] += 0.006;
     hs__tables t;
