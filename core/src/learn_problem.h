@@ -133,6 +133,10 @@ typedef struct hs__lp {
      * (hs__lp_enable_stencil_memo); each point's slot is touched only by its
      * own residual, so parallel evaluation is safe. */
     struct hs__stencil_memo *memo;
+    /* the small solver's workspace, kept from one solve of this problem to
+     * the next (solver_small.c; NULL until its first solve, freed by
+     * hs__lp_free_state) */
+    struct hs__small_ws *small_ws;
 } hs__lp;
 
 /* Give the problem a stencil memo if it costs at most max_bytes (returns 1

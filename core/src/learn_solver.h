@@ -49,6 +49,8 @@ hs_status hs__solve(hs__lp *lp, const hs__solve_config *cfg, hs__solve_report *r
  * (solver_small.c): a few poses and betas plus the correspondences. */
 int hs__solve_small_applies(const hs__lp *lp, unsigned free);
 hs_status hs__solve_small(hs__lp *lp, const hs__solve_config *cfg, hs__solve_report *rep);
+/* Free the workspace hs__solve_small keeps in lp (hs__lp_free_state does). */
+void hs__solve_small_release(hs__lp *lp);
 
 /* hs__solve_small where it applies, else hs__solve (Ceres). */
 hs_status hs__lp_solve(hs__lp *lp, const hs__solve_config *cfg, hs__solve_report *rep);

@@ -37,6 +37,7 @@ void hs__lp_default_weights(hs__lp *lp) {
 void hs__lp_free_state(hs__lp *lp) {
     hs__lp_free_caches(lp);
     hs__lp_free_stencil_memo(lp);
+    hs__solve_small_release(lp);
     free(lp->face); free(lp->ab); free(lp->unknowns);
     lp->unknowns = lp->cscale = NULL;
     if (lp->point_weight == lp->trim_weight) lp->point_weight = NULL;

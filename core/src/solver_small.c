@@ -43,11 +43,19 @@ typedef struct {
     int raw, count, nj;
 } pt_info;
 
-typedef struct {
+/* The workspace lives as long as its problem (lp->small_ws, freed by
+ * hs__lp_free_state): a fit solves the same problem ~30 times (its rounds),
+ * and fresh buffers of a few MiB per solve came from mmap each time, their
+ * first touch a page fault: 161 k faults, 20 % of a fit's time in the kernel
+ * (perf). Sized once for the largest system the problem can pose (beta
+ * free); each solve uses its own nf and mf within that. */
+struct hs__small_ws {
     hs__lp *lp;
     unsigned free;
     int nf;          /* unknowns of the reduced system */
     int mf;          /* most f columns one point can touch */
+    size_t cap_n;    /* what the buffers hold: points, f unknowns, f columns per point */
+    int cap_nf, cap_mf;
     pt_info *pt;     /* N */
     int32_t *pool;   /* the map / idx / joints lists: a slot of `slot` entries per point */
     size_t slot;
@@ -71,7 +79,9 @@ typedef struct {
     double *x0;      /* nf + 2N: saved unknowns for a rejected step */
     double *Jpose;   /* 2 ndof x ndof: one frame's pose-term Jacobian */
     double *Jkt, *Jkb; /* 75 x ndof, 75 x (K - 1): one frame's keypoint-term Jacobians */
-} small_ws;
+    double *Hd, *gd; /* nf * nf, nf: the damped, reduced system of a step */
+};
+typedef struct hs__small_ws small_ws;
 
 static int theta_col(const small_ws *w, int f, int d) { return f * w->lp->ndof + d; }
 static int beta_col(const small_ws *w, int s, int k) { /* k >= 1 */
@@ -87,9 +97,16 @@ int hs__solve_small_applies(const hs__lp *lp, unsigned free) {
 }
 
 static void ws_free(small_ws *w) {
+    if (!w) return;
     free(w->pt); free(w->pool); free(w->face0); free(w->Je); free(w->Jf); free(w->gi); free(w->m); free(w->r);
     free(w->Ai); free(w->B); free(w->ge); free(w->de); free(w->H); free(w->g); free(w->gfull);
-    free(w->Df); free(w->df); free(w->x0); free(w->Jpose); free(w->Jkt); free(w->Jkb);
+    free(w->Df); free(w->df); free(w->x0); free(w->Jpose); free(w->Jkt); free(w->Jkb); free(w->Hd); free(w->gd);
+    free(w);
+}
+
+void hs__solve_small_release(hs__lp *lp) {
+    ws_free(lp->small_ws);
+    lp->small_ws = NULL;
 }
 
 /* Point n's stencil lists for its current face. */
@@ -105,45 +122,64 @@ static void pt_build(small_ws *w, size_t n) {
     q->nj = hs__lp_point_joints(lp, q->count, q->idx, q->joints);
 }
 
-static hs_status ws_alloc(small_ws *w, hs__lp *lp, unsigned free) {
-    memset(w, 0, sizeof *w);
+/* The problem's workspace for a solve of the unknowns `free`, allocated on
+ * its first solve; every point's stencil lists rebuilt (its face may have
+ * changed since the last solve). */
+static hs_status ws_get(hs__lp *lp, unsigned free, small_ws **out) {
+    const int K = lp->K, nd = lp->ndof;
+    small_ws *w = lp->small_ws;
+    if (w && w->cap_n != lp->N) { /* (the problem's sizes do not change; be safe anyway) */
+        hs__solve_small_release(lp);
+        w = NULL;
+    }
+    if (!w) {
+        w = hs__calloc(1, sizeof *w, "fit solver");
+        if (!w) return HS_ERR_NO_MEMORY;
+        w->cap_n = lp->N;
+        w->cap_nf = lp->F * nd + (K > 1 ? lp->S * (K - 1) : 0);
+        w->cap_mf = nd + (K > 1 ? K - 1 : 0);
+        const size_t N = lp->N, mf = (size_t)w->cap_mf, nf = (size_t)w->cap_nf;
+        w->pt = hs__alloc(N, sizeof(pt_info), "fit solver");
+        /* lists: per point at most a face's control points (map), as many
+         * unique vertices, and 25 joints; any face's, since points walk */
+        w->slot = 2 * (size_t)(lp->surf->max_cv > 0 ? lp->surf->max_cv : 1) + HS_NUM_JOINTS;
+        w->pool = hs__alloc(N, w->slot * sizeof(int32_t), "fit solver");
+        w->face0 = hs__alloc(N, sizeof(int32_t), "fit solver");
+        w->Je = hs__alloc(N, 6 * sizeof(double), "fit solver");
+        w->Jf = hs__alloc(N * 3, mf * sizeof(double), "fit solver");
+        w->gi = hs__alloc(N, mf * sizeof(int32_t), "fit solver");
+        w->m = hs__alloc(N, sizeof(int32_t), "fit solver");
+        w->r = hs__alloc(N, 3 * sizeof(double), "fit solver");
+        w->Ai = hs__alloc(N, 4 * sizeof(double), "fit solver");
+        w->B = hs__alloc(N * 2, mf * sizeof(double), "fit solver");
+        w->ge = hs__alloc(N, 2 * sizeof(double), "fit solver");
+        w->de = hs__alloc(N, 2 * sizeof(double), "fit solver");
+        w->H = hs__alloc(nf * nf, sizeof(double), "fit solver");
+        w->g = hs__alloc(nf, sizeof(double), "fit solver");
+        w->gfull = hs__alloc(nf, sizeof(double), "fit solver");
+        w->Df = hs__alloc(nf, sizeof(double), "fit solver");
+        w->df = hs__alloc(nf, sizeof(double), "fit solver");
+        w->x0 = hs__alloc(nf + 2 * N, sizeof(double), "fit solver");
+        w->Jpose = hs__alloc(2 * (size_t)nd * nd, sizeof(double), "fit solver");
+        w->Jkt = hs__alloc(3 * HS_NUM_JOINTS * (size_t)nd, sizeof(double), "fit solver");
+        w->Jkb = hs__alloc(3 * HS_NUM_JOINTS * (size_t)(K > 1 ? K - 1 : 1), sizeof(double), "fit solver");
+        w->Hd = hs__alloc(nf * nf, sizeof(double), "fit solver");
+        w->gd = hs__alloc(nf, sizeof(double), "fit solver");
+        lp->small_ws = w;
+        if (!w->pt || !w->pool || !w->face0 || !w->Je || !w->Jf || !w->gi || !w->m || !w->r || !w->Ai || !w->B ||
+            !w->ge || !w->de || !w->H || !w->g || !w->gfull || !w->Df || !w->df || !w->x0 || !w->Jpose || !w->Jkt ||
+            !w->Jkb || !w->Hd || !w->gd) {
+            hs__solve_small_release(lp);
+            return HS_ERR_NO_MEMORY;
+        }
+    }
     w->lp = lp;
     w->free = free;
-    const int K = lp->K, nd = lp->ndof;
     const int beta_free = (free & HS__FREE_BETA) && K > 1;
     w->nf = lp->F * nd + (beta_free ? lp->S * (K - 1) : 0);
     w->mf = nd + (beta_free ? K - 1 : 0);
-    const size_t N = lp->N, mf = (size_t)w->mf, nf = (size_t)w->nf;
-    w->pt = hs__alloc(N, sizeof(pt_info), "fit solver");
-    /* lists: per point at most a face's control points (map), as many
-     * unique vertices, and 25 joints; any face's, since points walk */
-    w->slot = 2 * (size_t)(lp->surf->max_cv > 0 ? lp->surf->max_cv : 1) + HS_NUM_JOINTS;
-    w->pool = hs__alloc(N, w->slot * sizeof(int32_t), "fit solver");
-    w->face0 = hs__alloc(N, sizeof(int32_t), "fit solver");
-    w->Je = hs__alloc(N, 6 * sizeof(double), "fit solver");
-    w->Jf = hs__alloc(N * 3, mf * sizeof(double), "fit solver");
-    w->gi = hs__alloc(N, mf * sizeof(int32_t), "fit solver");
-    w->m = hs__alloc(N, sizeof(int32_t), "fit solver");
-    w->r = hs__alloc(N, 3 * sizeof(double), "fit solver");
-    w->Ai = hs__alloc(N, 4 * sizeof(double), "fit solver");
-    w->B = hs__alloc(N * 2, mf * sizeof(double), "fit solver");
-    w->ge = hs__alloc(N, 2 * sizeof(double), "fit solver");
-    w->de = hs__alloc(N, 2 * sizeof(double), "fit solver");
-    w->H = hs__alloc(nf * nf, sizeof(double), "fit solver");
-    w->g = hs__alloc(nf, sizeof(double), "fit solver");
-    w->gfull = hs__alloc(nf, sizeof(double), "fit solver");
-    w->Df = hs__alloc(nf, sizeof(double), "fit solver");
-    w->df = hs__alloc(nf, sizeof(double), "fit solver");
-    w->x0 = hs__alloc(nf + 2 * N, sizeof(double), "fit solver");
-    w->Jpose = hs__alloc(2 * (size_t)nd * nd, sizeof(double), "fit solver");
-    w->Jkt = hs__alloc(3 * HS_NUM_JOINTS * (size_t)nd, sizeof(double), "fit solver");
-    w->Jkb = hs__alloc(3 * HS_NUM_JOINTS * (size_t)(K > 1 ? K - 1 : 1), sizeof(double), "fit solver");
-    if (!w->pt || !w->pool || !w->face0 || !w->Je || !w->Jf || !w->gi || !w->m || !w->r || !w->Ai || !w->B || !w->ge || !w->de ||
-        !w->H || !w->g || !w->gfull || !w->Df || !w->df || !w->x0 || !w->Jpose || !w->Jkt || !w->Jkb) {
-        ws_free(w);
-        return HS_ERR_NO_MEMORY;
-    }
-    for (size_t n = 0; n < N; n++) pt_build(w, n);
+    for (size_t n = 0; n < lp->N; n++) pt_build(w, n);
+    *out = w;
     return HS_OK;
 }
 
@@ -413,22 +449,17 @@ static double prior_decrease(small_ws *w) {
 
 hs_status hs__solve_small(hs__lp *lp, const hs__solve_config *cfg, hs__solve_report *rep) {
     const double t0 = hs__now();
-    small_ws w;
+    small_ws *w;
     const unsigned fr = cfg->free;
     lp->need_dL = (fr & HS__FREE_BETA) != 0;
     lp->need_sx = 0;
-    HS_TRY(ws_alloc(&w, lp, fr));
-    const int nf = w.nf;
+    HS_TRY(ws_get(lp, fr, &w));
+    const int nf = w->nf;
     const size_t N = lp->N;
-    double *Hd = hs__alloc((size_t)nf * nf, sizeof(double), "fit solver");
-    double *gd = hs__alloc((size_t)nf, sizeof(double), "fit solver");
-    if (!Hd || !gd) {
-        free(Hd); free(gd); ws_free(&w);
-        return HS_ERR_NO_MEMORY;
-    }
+    double *Hd = w->Hd, *gd = w->gd;
     const double tol = cfg->function_tolerance > 0 ? cfg->function_tolerance : 1e-7;
     double radius = cfg->initial_radius > 0 ? cfg->initial_radius : 1e4, decrease_factor = 2;
-    double cost = evaluate(&w, 1);
+    double cost = evaluate(w, 1);
     const double initial = cost;
     int it = 0, cancelled = 0;
     hs_status st = HS_OK;
@@ -437,45 +468,45 @@ hs_status hs__solve_small(hs__lp *lp, const hs__solve_config *cfg, hs__solve_rep
     while (st == HS_OK && !cancelled && it < cfg->max_iterations) {
         it++;
         const double mu = 1 / radius;
-        eliminate(&w, mu, Hd, gd);
+        eliminate(w, mu, Hd, gd);
         int ok = hs__cholesky(Hd, nf); /* only the lower triangle was filled */
         double new_cost = HUGE_VAL, rho = -1;
         if (ok) {
-            for (int c = 0; c < nf; c++) w.df[c] = -gd[c];
-            hs__cholesky_solve(Hd, nf, w.df);
+            for (int c = 0; c < nf; c++) w->df[c] = -gd[c];
+            hs__cholesky_solve(Hd, nf, w->df);
             /* back-substitute the correspondences: de = -Ai (ge + B df) */
-            const int mf = w.mf;
+            const int mf = w->mf;
             for (size_t n = 0; n < N; n++) {
-                double *de = &w.de[2 * n];
+                double *de = &w->de[2 * n];
                 if (!(fr & HS__FREE_CORR)) { de[0] = de[1] = 0; continue; }
-                const double *B = &w.B[(size_t)2 * mf * n], *Ai = &w.Ai[4 * n], *ge = &w.ge[2 * n];
-                const int32_t *gi = &w.gi[(size_t)mf * n];
+                const double *B = &w->B[(size_t)2 * mf * n], *Ai = &w->Ai[4 * n], *ge = &w->ge[2 * n];
+                const int32_t *gi = &w->gi[(size_t)mf * n];
                 double b0 = ge[0], b1 = ge[1];
-                for (int i = 0; i < w.m[n]; i++) { b0 += B[i] * w.df[gi[i]]; b1 += B[mf + i] * w.df[gi[i]]; }
+                for (int i = 0; i < w->m[n]; i++) { b0 += B[i] * w->df[gi[i]]; b1 += B[mf + i] * w->df[gi[i]]; }
                 de[0] = -(Ai[0] * b0 + Ai[1] * b1);
                 de[1] = -(Ai[2] * b0 + Ai[3] * b1);
             }
-            const double pred = model_decrease(&w) + prior_decrease(&w);
+            const double pred = model_decrease(w) + prior_decrease(w);
             /* try the step (keep the current point to go back to) */
-            get_f(&w, w.x0);
-            memcpy(w.x0 + nf, lp->ab, sizeof(double) * 2 * N);
-            memcpy(w.face0, lp->face, sizeof(int32_t) * N);
+            get_f(w, w->x0);
+            memcpy(w->x0 + nf, lp->ab, sizeof(double) * 2 * N);
+            memcpy(w->face0, lp->face, sizeof(int32_t) * N);
             double *x1 = gd; /* gd is free again */
-            for (int c = 0; c < nf; c++) x1[c] = w.x0[c] + w.df[c];
-            set_f(&w, x1);
+            for (int c = 0; c < nf; c++) x1[c] = w->x0[c] + w->df[c];
+            set_f(w, x1);
             for (size_t n = 0; n < N; n++) {
-                double a = lp->ab[2 * n] + w.de[2 * n], b = lp->ab[2 * n + 1] + w.de[2 * n + 1];
+                double a = lp->ab[2 * n] + w->de[2 * n], b = lp->ab[2 * n + 1] + w->de[2 * n + 1];
                 if (cfg->walk && (a < 0 || b < 0 || a + b > 1)) {
                     /* walk on over the current surface (the caches still
                      * hold the linearization point's posed meshes) */
-                    double u[2] = {lp->ab[2 * n], lp->ab[2 * n + 1]}, step[2] = {w.de[2 * n], w.de[2 * n + 1]};
+                    double u[2] = {lp->ab[2 * n], lp->ab[2 * n + 1]}, step[2] = {w->de[2 * n], w->de[2 * n + 1]};
                     int32_t fc = lp->face[n];
                     hs__surface_walk1(lp->surf, lp->cache[lp->frame[n]].P, &fc, u, step, NULL);
                     lp->ab[2 * n] = u[0];
                     lp->ab[2 * n + 1] = u[1];
                     if (fc != lp->face[n]) {
                         lp->face[n] = fc;
-                        pt_build(&w, n);
+                        pt_build(w, n);
                     }
                     continue;
                 }
@@ -487,14 +518,14 @@ hs_status hs__solve_small(hs__lp *lp, const hs__solve_config *cfg, hs__solve_rep
                 lp->ab[2 * n] = a;
                 lp->ab[2 * n + 1] = b;
             }
-            new_cost = evaluate(&w, 0);
+            new_cost = evaluate(w, 0);
             rho = pred > 0 && isfinite(new_cost) ? (cost - new_cost) / pred : -1;
         }
         if (ok && rho > 1e-3) { /* accepted */
             const double change = cost - new_cost;
             /* the Jacobians at the new point only if another iteration
              * follows (a fit's rounds are often a single iteration) */
-            cost = it < cfg->max_iterations && change > tol * new_cost ? evaluate(&w, 1) : new_cost;
+            cost = it < cfg->max_iterations && change > tol * new_cost ? evaluate(w, 1) : new_cost;
             const double t = 2 * rho - 1;
             double f = 1 - t * t * t;
             radius = radius / (f > 1.0 / 3 ? f : 1.0 / 3);
@@ -504,12 +535,12 @@ hs_status hs__solve_small(hs__lp *lp, const hs__solve_config *cfg, hs__solve_rep
             if (change <= tol * cost) break;
         } else {
             if (ok) { /* back to where we were */
-                set_f(&w, w.x0);
-                memcpy(lp->ab, w.x0 + nf, sizeof(double) * 2 * N);
+                set_f(w, w->x0);
+                memcpy(lp->ab, w->x0 + nf, sizeof(double) * 2 * N);
                 for (size_t n = 0; n < N; n++)
-                    if (lp->face[n] != w.face0[n]) {
-                        lp->face[n] = w.face0[n];
-                        pt_build(&w, n);
+                    if (lp->face[n] != w->face0[n]) {
+                        lp->face[n] = w->face0[n];
+                        pt_build(w, n);
                     }
             }
             radius /= decrease_factor;
@@ -528,9 +559,6 @@ hs_status hs__solve_small(hs__lp *lp, const hs__solve_config *cfg, hs__solve_rep
         rep->seconds = hs__now() - t0;
         snprintf(rep->message, sizeof rep->message, "small LM: %d iterations", it);
     }
-    free(Hd);
-    free(gd);
-    ws_free(&w);
     if (st == HS_OK && cancelled) st = hs__error(HS_ERR_CANCELLED, "solve cancelled by the progress callback");
     return st;
 }
