@@ -209,6 +209,7 @@ _SIGNATURES = {
     "hs_fit_get_beta": (_S, [_P, _D, _SZ]),
     "hs_fit_get_pose": (_S, [_P, ctypes.c_int, _D, _SZ]),
     "hs_fit_get_frame_error": (_S, [_P, ctypes.c_int, _D, _D, _D, ctypes.POINTER(_SZ)]),
+    "hs_fit_get_keypoint_error": (_S, [_P, _D, ctypes.POINTER(ctypes.c_int), _D]),
     "hs_fit_get_posed_mesh": (_S, [_P, ctypes.c_int, _D, _SZ, ctypes.POINTER(ctypes.c_int)]),
     "hs_fit_write_report": (_S, [_P, _P, _STR]),
 }
@@ -739,6 +740,14 @@ class Fit(_Handle):
                                                 ctypes.byref(med), ctypes.byref(p95),
                                                 ctypes.byref(n)))
         return {"mean": mean.value, "median": med.value, "p95": p95.value, "num_points": n.value}
+
+    def keypoint_error(self):
+        """The keypoints against the fitted joints: RMS (m), how many, and the
+        factor their weight took for their measured noise (1: as tuned)."""
+        rms, factor, n = ctypes.c_double(), ctypes.c_double(), ctypes.c_int()
+        _check(self._lib.hs_fit_get_keypoint_error(self.handle, ctypes.byref(rms), ctypes.byref(n),
+                                                   ctypes.byref(factor)))
+        return {"rms": rms.value, "count": n.value, "weight_factor": factor.value}
 
     def posed_mesh(self, frame):
         """(vertices (M,3) camera frame, mirrored bool)."""

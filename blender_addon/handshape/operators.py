@@ -651,12 +651,17 @@ class HANDSHAPE_OT_fit(_LibraryOperator, bpy.types.Operator):
                                               heat_max_mm=props.heat_max_mm)
                 beta = fit.beta()
                 errs = [fit.frame_error(i)["mean"] * 1e3 for i in range(fit.num_frames)]
+                kp = fit.keypoint_error()
         except binding.HandshapeError as e:
             self.report({'ERROR'}, "Fit failed: %s" % e)
             return {'CANCELLED'}
         props.last_fit_beta = json.dumps([float(b) for b in beta])
         props.last_fit_summary = "%d frames, mean residual %s mm, %.2f s" % (
             len(scans), ", ".join("%.2f" % e for e in errs), dt)
+        if kp["count"] and kp["weight_factor"] != 1.0:
+            # the user's tracker is noisier (or better) than the weight's tuning
+            props.last_fit_summary += "; keypoints %.0f mm RMS, weighed x%.2f" % (
+                kp["rms"] * 1e3, kp["weight_factor"])
         for o in context.selected_objects:
             o.select_set(False)
         for h in hands:

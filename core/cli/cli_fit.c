@@ -66,6 +66,15 @@ int cli_fit(int argc, char **argv) {
     printf("  beta:");
     for (int k = 0; k < K; k++) printf(" %.3f", beta[k]);
     printf("\n");
+    double kp_rms, kp_factor;
+    int kp_n;
+    hs_fit_get_keypoint_error(fit, &kp_rms, &kp_n, &kp_factor);
+    if (kp_n > 0) {
+        printf("  keypoints: %d, %.1f mm RMS from the fitted joints", kp_n, 1e3 * kp_rms);
+        if (kp_factor < 1) printf(" (noisier than expected: weighed x%.2f, poses refitted)", kp_factor);
+        else if (kp_factor > 1) printf(" (more precise than expected: weighed x%.2f, poses refitted)", kp_factor);
+        printf("\n");
+    }
     for (int i = 0; i < hs_fit_num_frames(fit); i++) {
         double mean, med, p95;
         size_t np;

@@ -794,6 +794,16 @@ HS_API hs_status hs_fit_get_pose(const hs_fit *fit, int frame, double *theta, si
  * median, 95th percentile, and the number of points; outputs may be NULL. */
 HS_API hs_status hs_fit_get_frame_error(const hs_fit *fit, int frame, double *mean, double *median,
                                         double *p95, size_t *num_points);
+/* The frames' keypoints (their sidecars' rough joint positions) against
+ * the fitted joints: root mean square distance over all frames' present
+ * keypoints (metres, 0 if the frames had none) and how many there were.
+ * *weight_factor: what the fit scaled their weight by for their measured
+ * noise: 1 for keypoints about as noisy as a tracker with ~10 mm error per
+ * axis (the weight's tuning), below 1 for noisier ones, above 1 for more
+ * precise ones (within [0.125, 2]); the poses are then fitted again with
+ * the new weight. Outputs may be NULL. */
+HS_API hs_status hs_fit_get_keypoint_error(const hs_fit *fit, double *rms, int *num_keypoints,
+                                           double *weight_factor);
 /* The frame's posed control mesh (3 * num_vertices doubles) in the scan's
  * camera coordinates; *mirrored (may be NULL) is 1 for a left hand, whose
  * triangles then wind the other way (reverse them to keep outward normals). */

@@ -125,6 +125,15 @@ hs_status hs_fit_get_pose(const hs_fit *f, int frame, double *theta, size_t coun
     return HS_OK;
 }
 
+hs_status hs_fit_get_keypoint_error(const hs_fit *f, double *rms, int *num_keypoints, double *weight_factor) {
+    HS_TRY(check_fit(f, "hs_fit_get_keypoint_error"));
+    if (rms) *rms = f->res.kp_rms;
+    if (num_keypoints) *num_keypoints = f->res.kp_count;
+    if (weight_factor) *weight_factor = f->res.kp_factor;
+    hs__clear_error();
+    return HS_OK;
+}
+
 hs_status hs_fit_get_frame_error(const hs_fit *f, int frame, double *mean, double *median, double *p95,
                                  size_t *num_points) {
     const char *fn = "hs_fit_get_frame_error";
@@ -175,6 +184,11 @@ hs_status hs_fit_write_report(const hs_fit *f, const hs_model *model, const char
     json_t *names = json_array();
     for (int d = 0; d < f->ndof; d++) json_array_append_new(names, json_string(model->dofs[d].name));
     json_object_set_new(root, "pose_dofs", names);
+    json_t *kp = json_object();
+    json_object_set_new(kp, "count", json_integer(f->res.kp_count));
+    json_object_set_new(kp, "rms_mm", json_real(1e3 * f->res.kp_rms));
+    json_object_set_new(kp, "weight_factor", json_real(f->res.kp_factor));
+    json_object_set_new(root, "keypoints", kp);
     json_t *frames = json_array();
     for (int i = 0; i < f->F; i++) {
         json_t *fr = json_object();

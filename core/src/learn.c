@@ -160,6 +160,33 @@ static hs_status pca(int S, size_t D, const double *X, int K, double *basis, dou
 #define HS__W_KEYPOINTS 300.0
 #endif
 
+/* Keypoints noisier or more precise than the synthetic tracker's (10 mm
+ * per axis), where HS__W_KEYPOINTS was chosen. There a converged pose fit
+ * leaves them HS__KP_REF_RMS from its joints (RMS in 3-D over the
+ * validation subjects' frames, the tracker's noise alone being 17.3 mm).
+ * When the measured spread is outside HS__KP_BAND of that, the weight is
+ * scaled by reference / measured (a residual's weight goes as one over its
+ * spread), within [HS__KP_FACTOR_MIN, HS__KP_FACTOR_MAX]. The band is
+ * about 3 standard errors of a 2-frame estimate (150 coordinates), so
+ * keypoints like the default ones keep the tuned weight, and their fits
+ * are unchanged. docs/learning.md has the figures. */
+#define HS__KP_REF_RMS 0.0175
+#define HS__KP_BAND 1.25
+#define HS__KP_FACTOR_MIN 0.125
+#define HS__KP_FACTOR_MAX 2.0
+
+/* The factor for lp's keypoint weight from its keypoints' spread at the
+ * current poses (1: keep the weight); the spread in *rms (m, 0: no
+ * keypoints). Too few keypoints to tell (< 10) keep the weight. */
+static double keypoint_weight_factor(const hs__lp *lp, double *rms) {
+    int n = 0;
+    *rms = hs__lp_keypoint_rms(lp, &n);
+    if (n < 10 || !(*rms > 0)) return 1;
+    const double f = HS__KP_REF_RMS / *rms;
+    if (f > 1 / HS__KP_BAND && f < HS__KP_BAND) return 1;
+    return f < HS__KP_FACTOR_MIN ? HS__KP_FACTOR_MIN : f > HS__KP_FACTOR_MAX ? HS__KP_FACTOR_MAX : f;
+}
+
 /* The joint stage's basis smoothness and mean-shape Laplacian weights, times
  * the completions' (both scaled by the smoothness). Chosen on the validation
  * subjects 3000-3019 (fits from 2 frames, with the bone weight sqrt(S)):
@@ -201,6 +228,7 @@ typedef struct complete_ctx {
     double *theta, *ab, *X;
     int32_t *face;
     unsigned pose_free;
+    double w_kp;    /* the keypoints' weight (keypoint_weight_factor) */
     double *median; /* S: each subject's median point residual, or NULL: not wanted */
 } complete_ctx;
 
@@ -225,7 +253,7 @@ static hs_status complete_one(void *user, int s, hs__run *run) {
     if (st == HS_OK) {
         ls.robust_scale = c->o->robust_scale;
         ls.w_lap *= c->o->smoothness;
-        ls.w_kp = HS__W_KEYPOINTS; /* evidence of the subject's joints (why: at the joint fit) */
+        ls.w_kp = c->w_kp; /* evidence of the subject's joints (why: at the joint fit) */
         memcpy(ls.face, c->face + v.n0, sizeof(int32_t) * v.d.N);
         memcpy(ls.ab, c->ab + 2 * v.n0, sizeof(double) * 2 * v.d.N);
         char name[64];
@@ -251,11 +279,11 @@ static hs_status complete_one(void *user, int s, hs__run *run) {
 static hs_status complete_subjects(const hs_model *tmpl, hs_surface *surf, const hs__tables *t,
                                    const hs__frames *d, const hs_learn_options *o, const double *scale,
                                    double *theta, int32_t *face, double *ab, double *X, unsigned pose_free,
-                                   hs__run *run, double *residual) {
+                                   double w_kp, hs__run *run, double *residual) {
     const int S = d->S;
     double *median = NULL;
     if (residual && !(median = hs__calloc((size_t)S, sizeof(double), "subject residuals"))) return HS_ERR_NO_MEMORY;
-    complete_ctx c = {tmpl, surf, t, d, o, scale, theta, ab, X, face, pose_free, median};
+    complete_ctx c = {tmpl, surf, t, d, o, scale, theta, ab, X, face, pose_free, w_kp, median};
     hs_status st = hs__run_jobs(S, 1, complete_one, &c, run);
     if (residual) {
         double sum = 0;
@@ -452,6 +480,14 @@ hs_status hs__learn_frames(const hs_model *tmpl, const hs__frames *d, const hs_l
     if (rep) hs__lp_point_errors(&lp0, &rep->template_error, &rep->template_median, &rep->template_p95);
     if ((st = hs__lp_stage(&lp0, HS__FREE_THETA | HS__FREE_BETA | HS__FREE_CORR, 2, 8, "size fit", run)) != HS_OK)
         goto done;
+    /* keypoints of another noise than the tuned weight's weigh in as much as
+     * they tell in the subject completions (keypoint_weight_factor; the
+     * completions free the poses again, the re-posing fits measure their
+     * own noise, the joint stage keeps the tuned weight). 20 mm keypoints,
+     * PCA baseline, held-out subjects 3000-3019 / 5000-5039, posed mm:
+     * 1.877 / 2.042 -> 1.843 / 2.017 (docs/learning.md). */
+    double kp_rms0;
+    const double w_kp = HS__W_KEYPOINTS * keypoint_weight_factor(&lp0, &kp_rms0);
 
     /* 2. each subject's own shape */
     X = hs__alloc((size_t)S * D, sizeof(double), "subject shapes");
@@ -465,7 +501,7 @@ hs_status hs__learn_frames(const hs_model *tmpl, const hs__frames *d, const hs_l
     memcpy(ab, lp0.ab, sizeof(double) * 2 * d->N);
     for (int q = 0; q < S; q++) scale[q] = 1.0 + lp0.beta[(size_t)q * 2 + 1];
     double residual = 0;
-    if ((st = complete_subjects(tmpl, surf, &t, d, &o, scale, theta, face, ab, X, HS__FREE_THETA, run, &residual)) !=
+    if ((st = complete_subjects(tmpl, surf, &t, d, &o, scale, theta, face, ab, X, HS__FREE_THETA, w_kp, run, &residual)) !=
         HS_OK)
         goto done;
     /* 2b. regularization for the data's noise. The shape weights were tuned
@@ -484,7 +520,7 @@ hs_status hs__learn_frames(const hs_model *tmpl, const hs__frames *d, const hs_l
         memcpy(theta, lp0.theta, sizeof(double) * (size_t)d->F * nd);
         memcpy(face, lp0.face, sizeof(int32_t) * d->N);
         memcpy(ab, lp0.ab, sizeof(double) * 2 * d->N);
-        if ((st = complete_subjects(tmpl, surf, &t, d, &o, scale, theta, face, ab, X, HS__FREE_THETA, run, NULL)) !=
+        if ((st = complete_subjects(tmpl, surf, &t, d, &o, scale, theta, face, ab, X, HS__FREE_THETA, w_kp, run, NULL)) !=
             HS_OK)
             goto done;
     }
@@ -501,7 +537,7 @@ hs_status hs__learn_frames(const hs_model *tmpl, const hs__frames *d, const hs_l
     for (int pass = 0; pass < HS__LEARN_REPOSE_PASSES; pass++)
         if ((st = repose_frames(tmpl, K, Vb, Lb, beta, d, theta, run)) != HS_OK) goto done;
     if (HS__LEARN_REPOSE_PASSES > 0) {
-        if ((st = complete_subjects(tmpl, surf, &t, d, &o, scale, theta, face, ab, X, 0, run, NULL)) != HS_OK) goto done;
+        if ((st = complete_subjects(tmpl, surf, &t, d, &o, scale, theta, face, ab, X, 0, w_kp, run, NULL)) != HS_OK) goto done;
         if ((st = pca_basis(S, nv, X, K, basis, beta, Vb, Lb)) != HS_OK) goto done;
         run->stage_index++;
     }
@@ -545,6 +581,11 @@ hs_status hs__learn_frames(const hs_model *tmpl, const hs__frames *d, const hs_l
          * 1.441 / 1.467 -> 1.362 / 1.432 / 1.449 mm (PCA baseline, its
          * completions with them: 1.405 / 1.423 / 1.453 -> 1.394 / 1.422 /
          * 1.448); training poses 3.83 -> 3.47 deg from the truth. */
+        /* at the tuned weight whatever their noise (not w_kp): here the
+         * keypoints of all frames inform one joint basis and their noise
+         * averages out. 20 mm keypoints, held-out subjects 3000-3019 /
+         * 5000-5039, posed mm: 1.811 / 2.028 against 1.823 / 2.070 with
+         * w_kp (docs/learning.md). */
         lp.w_kp = HS__W_KEYPOINTS;
         memcpy(lp.face, face, sizeof(int32_t) * d->N);
         memcpy(lp.ab, ab, sizeof(double) * 2 * d->N);
@@ -655,10 +696,22 @@ hs_status hs__fit_frames(const hs_model *model, const hs__frames *d, hs__run *ru
     const char *pose_name = run->nested ? "re-posing: pose fit" : "pose fit";
     const char *shape_name = run->nested ? "re-posing: shape fit" : "shape fit";
     if (st == HS_OK) st = hs__lp_stage(&lp, HS__FREE_THETA | HS__FREE_CORR, HS__FIT_POSE_ROUNDS, iterations, pose_name, run);
+    /* keypoints of another noise than the tuned weight's: reweighed, and
+     * the poses fitted again with them (keypoint_weight_factor) */
+    double kp_factor = 1, kp_rms = 0;
+    if (st == HS_OK && (kp_factor = keypoint_weight_factor(&lp, &kp_rms)) != 1) {
+        lp.w_kp *= kp_factor;
+        if (!run->nested) run->num_stages++;
+        st = hs__lp_stage(&lp, HS__FREE_THETA | HS__FREE_CORR, HS__FIT_POSE_ROUNDS, iterations,
+                          run->nested ? "re-posing: pose fit, keypoints reweighed" : "pose fit, keypoints reweighed",
+                          run);
+    }
     if (st == HS_OK && K > 1)
         st = hs__lp_stage(&lp, HS__FREE_THETA | HS__FREE_BETA | HS__FREE_CORR, HS__FIT_SHAPE_ROUNDS, iterations,
                           shape_name, run);
     if (st == HS_OK && res) {
+        res->kp_factor = kp_factor;
+        res->kp_rms = hs__lp_keypoint_rms(&lp, &res->kp_count);
         hs__lp_point_errors(&lp, &res->mean, &res->median, &res->p95);
         res->beta = hs__alloc((size_t)d->S * K, sizeof(double), "fitted beta");
         res->theta = hs__alloc((size_t)d->F * nd, sizeof(double), "fitted poses");

@@ -31,6 +31,9 @@ typedef struct hs__fit_result {
     double *frame_stats;      /* F*3: mean, median, 95th percentile per frame, metres */
     size_t *frame_points;     /* F: points per frame */
     hs_surface *surf;         /* the fitted model's limit surface (for distances to the fit) */
+    double kp_rms;            /* keypoints to the fitted joints, RMS over all frames, metres (0: none) */
+    int kp_count;             /* keypoints present in all frames */
+    double kp_factor;         /* what their weight was scaled by for their measured noise (1: kept) */
 } hs__fit_result;
 
 /* Fit a model (bases fixed) to frames: beta per subject, theta per frame.

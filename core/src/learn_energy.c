@@ -7,6 +7,7 @@
 
 #include "skeleton.h"
 
+#include <math.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -394,4 +395,18 @@ int hs__lp_keypoint_residuals(const hs__lp *lp, int f, const double *th, double 
                 }
     }
     return used;
+}
+
+double hs__lp_keypoint_rms(const hs__lp *lp, int *count) {
+    double sum = 0, r[3 * HS_NUM_JOINTS];
+    int n = 0;
+    if (lp->w_kp > 0)
+        for (int f = 0; f < lp->F; f++) {
+            const int used = hs__lp_keypoint_residuals(lp, f, lp->theta + (size_t)f * lp->ndof, r, NULL, NULL, NULL);
+            if (!used) continue;
+            for (int q = 0; q < 3 * HS_NUM_JOINTS; q++) sum += r[q] * r[q];
+            n += used;
+        }
+    if (count) *count = n;
+    return n ? sqrt(sum / n) / lp->w_kp : 0;
 }

@@ -181,6 +181,10 @@ void hs__lp_pose_residuals(const hs__lp *lp, const double *theta, double *r, dou
  * One definition for both solvers. */
 int hs__lp_keypoint_residuals(const hs__lp *lp, int f, const double *theta, double *r, double *J_theta,
                               double *J_beta, double *J_L);
+/* Root mean square distance |g_j - k_j| of the present keypoints over all
+ * frames at the current unknowns (m; 0 when there are none or w_kp is 0),
+ * and how many there are (count, may be NULL). */
+double hs__lp_keypoint_rms(const hs__lp *lp, int *count);
 
 /* Unique vertices of a raw stencil (raw entries sidx): fills map (raw) and
  * idx, returns the unique count. */

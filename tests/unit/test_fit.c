@@ -24,15 +24,19 @@
 static char root[256];
 
 
-static void make_data(const char *name, int left) {
+/* keypoint_noise: hs_synth_options' (0: the default 10 mm per axis) */
+static void make_data_kp(const char *name, int left, double keypoint_noise) {
     char dir[512];
     snprintf(dir, sizeof dir, "%s/%s", root, name);
     hs_synth_options o = tu_synth_options(1, 2);
     o.seed = 11;
     o.first_subject = 2000;
     o.left_fraction_percent = left ? 100 : 0;
+    o.keypoint_noise = keypoint_noise;
     CHECK_OK(hs_synth_dataset(dir, &o, NULL, NULL));
 }
+
+static void make_data(const char *name, int left) { make_data_kp(name, left, 0); }
 
 static void frame_path(char *out, size_t cap, const char *name, int f) {
     snprintf(out, cap, "%s/%s/subject_2000/frame_%02d.json", root, name, f);
@@ -349,6 +353,54 @@ static void test_keypoints_pull_free_joints(void) {
     hs_model_destroy(m);
 }
 
+/* Keypoints noisier or more precise than the tuned weight's are measured
+ * against the fitted joints and reweighed: the same subject's frames with
+ * the default 10 mm keypoint noise keep the weight, with 40 mm they weigh
+ * less, with exact keypoints more (within the factor's bounds); the report
+ * says so. */
+static void test_fit_keypoint_noise(void) {
+    hs_model *m = NULL;
+    CHECK_OK(hs_model_create_template(&m));
+    const struct { const char *name; double noise; } runs[3] = {{"kp_default", 0}, {"kp_noisy", 0.040}, {"kp_exact", -1}};
+    double factor[3] = {0}, rms[3] = {0};
+    for (int r = 0; r < 3; r++) {
+        make_data_kp(runs[r].name, 0, runs[r].noise);
+        char p0[600], p1[600];
+        frame_path(p0, sizeof p0, runs[r].name, 0);
+        frame_path(p1, sizeof p1, runs[r].name, 1);
+        const char *frames[2] = {p0, p1};
+        hs_fit *fit = NULL;
+        CHECK_OK(hs_fit_frames(m, frames, 2, NULL, NULL, NULL, &fit));
+        if (!fit) continue;
+        int n = 0;
+        CHECK_OK(hs_fit_get_keypoint_error(fit, &rms[r], &n, &factor[r]));
+        CHECK_OK(hs_fit_get_keypoint_error(fit, NULL, NULL, NULL));
+        CHECKF(n == 2 * HS_NUM_JOINTS, "%s: %d keypoints", runs[r].name, n);
+        fprintf(stderr, "  %s: keypoints %.1f mm RMS from the fitted joints, weight x%.3f\n", runs[r].name,
+                1e3 * rms[r], factor[r]);
+        if (r == 1) { /* the report carries it */
+            char rep[600];
+            snprintf(rep, sizeof rep, "%s/kp_fit.json", root);
+            CHECK_OK(hs_fit_write_report(fit, m, rep));
+            FILE *fp = fopen(rep, "rb");
+            char buf[1 << 16];
+            size_t len = fp ? fread(buf, 1, sizeof buf - 1, fp) : 0;
+            buf[len] = 0;
+            if (fp) fclose(fp);
+            CHECK(strstr(buf, "\"weight_factor\"") != NULL && strstr(buf, "\"rms_mm\"") != NULL);
+        }
+        hs_fit_destroy(fit);
+    }
+    CHECKF(factor[0] == 1.0, "default keypoints: weight x%.3f (want 1)", factor[0]);
+    CHECKF(rms[0] > 0.008 && rms[0] < 0.030, "default keypoints: %.1f mm RMS", 1e3 * rms[0]);
+    CHECKF(factor[1] < 0.75 && factor[1] >= 0.125, "40 mm keypoints: weight x%.3f (want < 0.75)", factor[1]);
+    CHECKF(rms[1] > 2 * rms[0], "40 mm keypoints: %.1f mm RMS against %.1f", 1e3 * rms[1], 1e3 * rms[0]);
+    CHECKF(factor[2] > 1.0 && factor[2] <= 2.0, "exact keypoints: weight x%.3f (want (1, 2])", factor[2]);
+    double x;
+    CHECK_ERR(hs_fit_get_keypoint_error(NULL, &x, NULL, NULL), HS_ERR_INVALID_ARGUMENT);
+    hs_model_destroy(m);
+}
+
 static void test_fit_bad_inputs(void) {
     hs_model *m = NULL;
     CHECK_OK(hs_model_create_template(&m));
@@ -425,6 +477,7 @@ int main(void) {
     if (!mkdtemp(root)) return 1;
     RUN(test_fit_right_and_left);
     RUN(test_fit_bad_inputs);
+    RUN(test_fit_keypoint_noise);
     RUN(test_small_solver_matches_ceres);
     RUN(test_keypoints_pull_free_joints);
     tu_rm_rf(root);
