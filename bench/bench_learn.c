@@ -178,6 +178,53 @@ static void report(eval_acc *acc, int K, int frames, const char *label) {
     memset(acc, 0, sizeof *acc);
 }
 
+/* What the learned model makes of the subjects it was learned from, whose
+ * scans it saw only in part: each training subject's shape V(beta_s) to
+ * its true neutral surface, and each training frame posed with its learned
+ * theta_f to the frame's true (complete) surface; mm. No fit: beta and
+ * theta are learning's own (hs__learn_report). */
+static void train_errors(const hs_model *model, const hs_dataset *train, int F, const double *beta,
+                         const double *theta, const char *label) {
+    hs_surface *surf = NULL;
+    if (hs_surface_create(model, &surf) != HS_OK) { fprintf(stderr, "surface: %s\n", hs_last_error()); exit(1); }
+    const int K = model->K, nd = model->ndof, S = hs_dataset_num_subjects(train);
+    const size_t nv3 = 3 * (size_t)model->nv;
+    double *V = malloc(sizeof(double) * nv3), *P = malloc(sizeof(double) * nv3), b[HS__MAX_COMPONENTS];
+    double *ne = NULL, *te = NULL;
+    size_t nne = 0, nte = 0;
+    for (int s = 0, f = 0; s < S; s++) {
+        memcpy(b, beta + (size_t)s * K, sizeof(double) * K);
+        b[0] = 1.0; /* (the mean's coefficient) */
+        hs__cloud g;
+        if (hs__ground_truth_points(hs_dataset_frame_path(train, s, 0), "neutral_surface", &g) == HS_OK) {
+            hs__shape_eval(model, b, V, NULL);
+            ne = realloc(ne, sizeof(double) * (nne + g.n));
+            hs__surface_distances(surf, V, nv3, g.xyz, g.n, ne + nne);
+            nne += g.n;
+            hs__cloud_free(&g);
+        }
+        for (int q = 0; q < hs_dataset_num_frames(train, s) && f < F; q++, f++) {
+            if (hs__true_surface_points(hs_dataset_frame_path(train, s, q), &g) != HS_OK) continue;
+            if (hs_model_pose(model, b, (size_t)K, theta + (size_t)f * nd, (size_t)nd, P, nv3, NULL, 0) == HS_OK) {
+                te = realloc(te, sizeof(double) * (nte + g.n));
+                hs__surface_distances(surf, P, nv3, g.xyz, g.n, te + nte);
+                nte += g.n;
+            }
+            hs__cloud_free(&g);
+        }
+    }
+    double m1, md1, p1, m2, md2, p2;
+    hs__stats(te, nte, &m1, &md1, &p1);
+    hs__stats(ne, nne, &m2, &md2, &p2);
+    printf("  %-9s training subjects, learned shapes and poses (no fit): posed true surface mean %.3f mm, "
+           "neutral shape mean %.3f mm\n", label, 1e3 * m1, 1e3 * m2);
+    printf("TRAIN method=%s K=%d posed_mean=%.4f posed_median=%.4f posed_p95=%.4f neutral_mean=%.4f "
+           "neutral_median=%.4f neutral_p95=%.4f\n", label, K, 1e3 * m1, 1e3 * md1, 1e3 * p1, 1e3 * m2, 1e3 * md2,
+           1e3 * p2);
+    free(V); free(P); free(ne); free(te);
+    hs_surface_destroy(surf);
+}
+
 /* Fit the model to each test subject's first frames; error stats in mm. */
 static void evaluate(const hs_model *model, const hs_dataset *test, int subjects, int frames, int points,
                      const char *label) {
@@ -251,6 +298,7 @@ static void oracle(const char *data, const hs_model *ref, const hs_model *tmpl, 
                 exit(1);
             }
             free(rep.theta);
+            free(rep.beta);
             m = shape_model(ref, own->basis_v, own->basis_l);
             evaluate_into(m, test, s, s + 1, frames, points, &acc_own);
             hs_model_destroy(m);
@@ -375,8 +423,10 @@ int main(int argc, char **argv) {
                         angle_error(tmpl, rep.theta + (size_t)f * tmpl->ndof, gt, &sum, &cnt);
             if (cnt) printf("  training poses, mean |joint angle error| against the truth (twists aside): %.2f deg\n",
                             sum / cnt * 180 / 3.14159265358979);
+            if (rep.beta) train_errors(model, dtr, d.F, rep.beta, rep.theta, methods[mth]);
             free(rep.theta);
         }
+        free(rep.beta);
         if (mpath[0] && hs_model_save(model, mpath) != HS_OK) fprintf(stderr, "%s\n", hs_last_error());
         evaluate(model, dte, TS, TF, N, methods[mth]);
         hs_model_destroy(model);

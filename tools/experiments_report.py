@@ -2,9 +2,11 @@
 """Build results/report.md (and PNG plots, if matplotlib is there) from the
 bench_learn logs that tools/run_experiments.sh wrote into RESULTS/raw/.
 
-Each log holds LEARN lines (method, K, sizes, seconds, peak memory) and
+Each log holds LEARN lines (method, K, sizes, seconds, peak memory),
 RESULT lines (method, K, test frames, errors in mm: scan-to-fit, posed true
-surface to fit, personalized neutral shape to the true neutral surface).
+surface to fit, personalized neutral shape to the true neutral surface) and
+TRAIN lines (method, K, the training subjects' learned shapes and poses
+against their true surfaces, mm).
 """
 import os
 import re
@@ -12,14 +14,15 @@ import sys
 
 
 def parse(path):
-    learn, results = {}, {}
+    learn, results, train = {}, {}, {}
+    kinds = {"LEARN": learn, "RESULT": results, "TRAIN": train}
     for line in open(path):
         kind = line.split(" ", 1)[0]
-        if kind not in ("LEARN", "RESULT"):
+        if kind not in kinds:
             continue
         fields = dict(kv.split("=", 1) for kv in line.split()[1:])
-        (learn if kind == "LEARN" else results)[fields["method"]] = fields
-    return learn, results
+        kinds[kind][fields["method"]] = fields
+    return learn, results, train
 
 
 def main(out):
@@ -36,16 +39,16 @@ def main(out):
              "surface; *neutral*: the personalized neutral shape V(beta) to the subject's true neutral",
              "surface (pose aside); *scan*: the scan's points to the fitted surface.", ""]
 
-    def table(title, rows, key):
-        lines.append("## " + title)
+    def table(title, rows, key, part=1, cols=methods, level="##"):
+        lines.append(level + " " + title)
         lines.append("")
-        lines.append("| run | " + " | ".join(methods) + " |")
-        lines.append("| --- |" + " --- |" * len(methods))
+        lines.append("| run | " + " | ".join(cols) + " |")
+        lines.append("| --- |" + " --- |" * len(cols))
         for label, name in rows:
             if name not in runs:
                 continue
-            res = runs[name][1]
-            cells = [("%.3f" % float(res[m][key])) if m in res else "-" for m in methods]
+            res = runs[name][part]
+            cells = [("%.3f" % float(res[m][key])) if m in res else "-" for m in cols]
             lines.append("| %s | %s |" % (label, " | ".join(cells)))
         lines.append("")
 
@@ -53,6 +56,18 @@ def main(out):
         rows = [("K = %d" % k, "%s_K%d" % (data, k)) for k in ks]
         table("Error vs K, %s: posed true surface" % title, rows, "posed_mean")
         table("Error vs K, %s: neutral shape" % title, rows, "neutral_mean")
+    if any(r[2] for r in runs.values()):
+        lines.append("## Training subjects: the learned models' own shapes and poses")
+        lines.append("")
+        lines.append("What the learned models make of the subjects they were learned from, whose scans they "
+                     "saw in part: each training subject's learned shape V(beta_s) against its true neutral "
+                     "surface, and each training frame posed with its learned theta_f against its true, "
+                     "complete surface. No fit: beta and theta are learning's own.")
+        lines.append("")
+        for data, title in (("partial", "partial, noisy depth scans"), ("complete", "complete, clean scans")):
+            rows = [("K = %d" % k, "%s_K%d" % (data, k)) for k in ks]
+            table("%s: neutral shape" % title.capitalize(), rows, "neutral_mean", 2, ["pca", "joint"], "###")
+            table("%s: posed true surface" % title.capitalize(), rows, "posed_mean", 2, ["pca", "joint"], "###")
     if ks:
         # the K of the frames / noise runs (HS_EXP_K): the one they are named with
         named = sorted({int(m.group(1)) for n in runs for m in [re.match(r"partial_K(\d+)_frames1$", n)] if m})
@@ -65,19 +80,26 @@ def main(out):
                 ("keypoint noise 20 mm", "partial_K%d_kpnoise20" % k4)]
         table("Robustness (K = %d, partial): posed true surface" % k4, rows, "posed_mean")
         table("Robustness (K = %d, partial): neutral shape" % k4, rows, "neutral_mean")
-        oracle = runs.get("partial_K%d_oracle" % k4, ({}, {}))[1]
+        oracle = dict(runs.get("partial_K%d_oracle" % k4, ({}, {}, {}))[1])
+        joint_span = runs.get("partial_K%d_oracle_joint" % k4, ({}, {}, {}))[1]
+        if "beta*" in joint_span:
+            oracle["joint beta*"] = joint_span["beta*"]
+        fitted = runs.get("partial_K%d" % k4, ({}, {}, {}))[1]
+        if "joint" in fitted:
+            oracle["joint"] = fitted["joint"]
         if "oracle" in oracle:
             lines.append("## What bounds the comparison (K = %d, partial, 2 frames)" % k4)
             lines.append("")
             lines.append("Every row is fitted to the same held-out frames in the same way; only the shape model "
-                         "differs. `beta*`: the PCA model with each subject's beta from its fit to 6 clean, "
+                         "differs. `beta*`: the model with each subject's beta from its fit to 6 clean, "
                          "complete frames, held; *own shape*: each subject's own neutral mesh and skeleton "
                          "(completed from those frames), with the PCA model's pose prior. What the last row "
                          "leaves is the error of poses from two partial views, which no shape model removes.")
             lines.append("")
             lines.append("| shape model | posed | neutral |")
             lines.append("| --- | --- | --- |")
-            for label, m in (("PCA baseline, beta fitted", "pca"), ("PCA span, `beta*`", "beta*"),
+            for label, m in (("PCA baseline, beta fitted", "pca"), ("joint fit, beta fitted", "joint"),
+                             ("PCA span, `beta*`", "beta*"), ("joint span, `beta*`", "joint beta*"),
                              ("own shape (oracle)", "oracle")):
                 if m in oracle:
                     lines.append("| %s | %.3f | %.3f |" % (label, float(oracle[m]["posed_mean"]),
@@ -87,7 +109,7 @@ def main(out):
     lines.append("")
     lines.append("| run | subjects | frames | points | seconds | peak MiB |")
     lines.append("| --- | --- | --- | --- | --- | --- |")
-    for name, (learn, _res) in runs.items():
+    for name, (learn, _res, _train) in runs.items():
         if "joint" in learn:
             j = learn["joint"]
             lines.append("| %s | %s | %s | %s | %s | %s |" % (name, j["subjects"], j["frames"], j["points"],
@@ -102,7 +124,7 @@ def main(out):
             for m in methods:
                 xs, ys = [], []
                 for k in ks:
-                    res = runs.get("%s_K%d" % (data, k), ({}, {}))[1]
+                    res = runs.get("%s_K%d" % (data, k), ({}, {}, {}))[1]
                     if m in res:
                         xs.append(k)
                         ys.append(float(res[m]["posed_mean"]))

@@ -25,19 +25,27 @@ run() { # name, args...
   echo "== $name"
   build/bench_learn --data "$data" --subjects "$S" --frames "$F" --points "$N" --test-subjects "$TS" "$@" \
     > "$out/raw/$name.log" 2> "$out/raw/$name.err"
-  grep -E "^(LEARN|RESULT)" "$out/raw/$name.log" | sed 's/^/   /'
+  grep -E "^(LEARN|RESULT|TRAIN)" "$out/raw/$name.log" | sed 's/^/   /'
 }
+# Models learned here are kept in $out/models_K* for the runs that test the
+# same models another way (learning is deterministic: the same data and
+# options give the same model); models left by an earlier invocation, maybe
+# of other code, are not reused.
+rm -rf "$out"/models_K*
 for K in $KS; do
-  run "partial_K$K" --components "$K" --test-frames 2
+  run "partial_K$K" --components "$K" --test-frames 2 --models "$out/models_K$K"
   run "complete_K$K" --components "$K" --test-frames 2 --clean --full
 done
 K4="${HS_EXP_K:-4}"
-for T in 1 5; do run "partial_K${K4}_frames$T" --components "$K4" --test-frames "$T"; done
+for T in 1 5; do run "partial_K${K4}_frames$T" --components "$K4" --test-frames "$T" --models "$out/models_K${K4}"; done
 run "partial_K${K4}_noise2" --components "$K4" --test-frames 2 --noise 2
 run "partial_K${K4}_kpnoise20" --components "$K4" --test-frames 2 --keypoint-noise 0.02
 # what bounds the comparison: each test subject's own shape, and the PCA span
 # with its best beta, fitted like the learned models (bench_learn --oracle)
 run "partial_K${K4}_oracle" --components "$K4" --test-frames 2 --method pca --models "$out/models_K${K4}" --oracle
+# the joint model's span with each subject's best beta, likewise
+run "partial_K${K4}_oracle_joint" --components "$K4" --test-frames 2 --method template --models "$out/models_K${K4}" \
+  --oracle-span --oracle-ref joint
 # Debian's python3 has the matplotlib the install step brings (a pyenv python may not)
 py=python3; [ -x /usr/bin/python3 ] && py=/usr/bin/python3
 "$py" tools/experiments_report.py "$out"

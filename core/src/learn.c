@@ -176,13 +176,13 @@ static hs_status pca(int S, size_t D, const double *X, int K, double *basis, dou
 #define HS__KP_FACTOR_MAX 2.0
 
 /* The factor for lp's keypoint weight from its keypoints' spread at the
- * current poses (1: keep the weight); the spread in *rms (m, 0: no
- * keypoints). Too few keypoints to tell (< 10) keep the weight. */
-static double keypoint_weight_factor(const hs__lp *lp, double *rms) {
+ * current poses (1: keep the weight). Too few keypoints to tell (< 10)
+ * keep the weight. */
+static double keypoint_weight_factor(const hs__lp *lp) {
     int n = 0;
-    *rms = hs__lp_keypoint_rms(lp, &n);
-    if (n < 10 || !(*rms > 0)) return 1;
-    const double f = HS__KP_REF_RMS / *rms;
+    const double rms = hs__lp_keypoint_rms(lp, &n);
+    if (n < 10 || !(rms > 0)) return 1;
+    const double f = HS__KP_REF_RMS / rms;
     if (f > 1 / HS__KP_BAND && f < HS__KP_BAND) return 1;
     return f < HS__KP_FACTOR_MIN ? HS__KP_FACTOR_MIN : f > HS__KP_FACTOR_MAX ? HS__KP_FACTOR_MAX : f;
 }
@@ -486,8 +486,7 @@ hs_status hs__learn_frames(const hs_model *tmpl, const hs__frames *d, const hs_l
      * own noise, the joint stage keeps the tuned weight). 20 mm keypoints,
      * PCA baseline, held-out subjects 3000-3019 / 5000-5039, posed mm:
      * 1.877 / 2.042 -> 1.843 / 2.017 (docs/learning.md). */
-    double kp_rms0;
-    const double w_kp = HS__W_KEYPOINTS * keypoint_weight_factor(&lp0, &kp_rms0);
+    const double w_kp = HS__W_KEYPOINTS * keypoint_weight_factor(&lp0);
 
     /* 2. each subject's own shape */
     X = hs__alloc((size_t)S * D, sizeof(double), "subject shapes");
@@ -544,6 +543,8 @@ hs_status hs__learn_frames(const hs_model *tmpl, const hs__frames *d, const hs_l
     if (rep) {
         rep->theta = hs__alloc((size_t)d->F * nd, sizeof(double), "training poses");
         if (rep->theta) memcpy(rep->theta, theta, sizeof(double) * (size_t)d->F * nd);
+        rep->beta = hs__alloc((size_t)S * K, sizeof(double), "training shapes");
+        if (rep->beta) memcpy(rep->beta, beta, sizeof(double) * (size_t)S * K);
     }
 
     if (o.method == HS_LEARN_PCA) {
@@ -609,6 +610,7 @@ hs_status hs__learn_frames(const hs_model *tmpl, const hs__frames *d, const hs_l
             if (rep && rep->theta) memcpy(rep->theta, lp.theta, sizeof(double) * (size_t)d->F * nd);
             hs__lp_get_basis(&lp, Vb, Lb);
             st = pca_form(K, nv, S, Vb, Lb, lp.beta, X, basis);
+            if (st == HS_OK && rep && rep->beta) memcpy(rep->beta, lp.beta, sizeof(double) * (size_t)S * K);
         }
         if (st == HS_OK) {
             /* (no timing here: the same data and options give the same file) */
@@ -698,8 +700,8 @@ hs_status hs__fit_frames(const hs_model *model, const hs__frames *d, hs__run *ru
     if (st == HS_OK) st = hs__lp_stage(&lp, HS__FREE_THETA | HS__FREE_CORR, HS__FIT_POSE_ROUNDS, iterations, pose_name, run);
     /* keypoints of another noise than the tuned weight's: reweighed, and
      * the poses fitted again with them (keypoint_weight_factor) */
-    double kp_factor = 1, kp_rms = 0;
-    if (st == HS_OK && (kp_factor = keypoint_weight_factor(&lp, &kp_rms)) != 1) {
+    double kp_factor = 1;
+    if (st == HS_OK && (kp_factor = keypoint_weight_factor(&lp)) != 1) {
         lp.w_kp *= kp_factor;
         if (!run->nested) run->num_stages++;
         st = hs__lp_stage(&lp, HS__FREE_THETA | HS__FREE_CORR, HS__FIT_POSE_ROUNDS, iterations,

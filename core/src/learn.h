@@ -15,6 +15,7 @@ typedef struct hs__learn_report {
     double template_error, template_median, template_p95; /* training points to the posed template */
     double train_error, train_median, train_p95;          /* training points to the learned model */
     double *theta; /* F * ndof: the training frames' final poses (malloc'd; the caller frees), or NULL */
+    double *beta;  /* S * K: the training subjects' coefficients in the output model (likewise; PCA and joint) */
 } hs__learn_report;
 
 /* Re-posing passes after the first PCA (repose_frames in learn.c). */

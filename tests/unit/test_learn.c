@@ -283,6 +283,7 @@ static void test_learn_end_to_end(void) {
     hs__learn_report rep;
     CHECK_OK(hs__learn_frames(tmpl, &d, &lo, &run, &learned, &rep));
     free(rep.theta);
+    free(rep.beta);
     lo.method = HS_LEARN_TEMPLATE;
     CHECK_OK(hs__learn_frames(tmpl, &d, &lo, &run, &base, NULL));
     if (learned && base) {
