@@ -28,7 +28,10 @@ def parse(path):
 def main(out):
     raw = os.path.join(out, "raw")
     runs = {}
-    for name in sorted(os.listdir(raw)):
+    def natural(name):  # partial_K2 before partial_K10
+        return [int(t) if t.isdigit() else t for t in re.split(r"(\d+)", name)]
+
+    for name in sorted(os.listdir(raw), key=natural):
         if name.endswith(".log"):
             runs[name[:-4]] = parse(os.path.join(raw, name))
     methods = ["template", "pca", "joint"]
