@@ -178,3 +178,31 @@ def test_fit_bad_scan_cancels(clean_scene, dataset, tmp_path):
     res, err = call_op(bpy.ops.handshape.fit, iterations=2)
     assert res == {'CANCELLED'} and err
     assert not [o for o in bpy.data.objects if o.get(scene_build.PROP_KIND) == "fit_hand"]
+
+
+def test_fit_reweighs_noisy_keypoints(clean_scene, model_k3, tmp_path):
+    """A tracker noisier than the tuned 10 mm: the library measures its keypoints
+    against the fitted joints and weighs them less (binding), and the fit
+    operator's summary, shown in the panel, says so; default keypoints do not."""
+    noisy = str(tmp_path / "noisy")
+    binding.synth_dataset(noisy, subjects=1, frames_per_subject=2, seed=7, keypoint_noise=0.04)
+    frames = [os.path.join(noisy, "subject_000", "frame_%02d.json" % f) for f in range(2)]
+    with binding.Model.load(model_k3) as m, binding.Fit.run(m, frames, max_points=300) as fit:
+        kp = fit.keypoint_error()
+    assert kp["count"] == 50, kp
+    assert kp["rms"] > 0.04 and 0.125 <= kp["weight_factor"] < 0.75, kp
+    _import(noisy)
+    res, err = call_op(bpy.ops.handshape.load_model, filepath=model_k3)
+    assert res == {'FINISHED'}, err
+    scans = [o for o in bpy.data.collections["subject_000"].objects
+             if o.get(scene_build.PROP_KIND) == "scan"]
+    for o in bpy.context.selected_objects:
+        o.select_set(False)
+    for o in scans:
+        o.select_set(True)
+    bpy.context.view_layer.objects.active = scans[0]
+    res, err = call_op(bpy.ops.handshape.fit, max_points=300)
+    assert res == {'FINISHED'}, err
+    summary = bpy.context.scene.handshape.last_fit_summary
+    assert "keypoints" in summary and "weighed x0." in summary, summary
+    print("\nfit: " + summary)
