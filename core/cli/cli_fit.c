@@ -17,13 +17,14 @@ static void help(FILE *f) {
             "Personalizes the model to one user from the given frames (their sidecars): one\n"
             "shape beta for all, one pose per frame, from each frame's rough initialization.\n"
             "  --out HAND.glb     the personalized rigged hand (glTF; .glb or .gltf)\n"
-            "  --report R.json    beta, poses and per-frame residuals (mm) as JSON\n"
+            "  --report R.json    beta, poses, the keypoints' and each frame's residuals (mm) as JSON\n"
             "  --meshes PREFIX    each frame's posed fitted mesh as PREFIX_<i>.ply, in the\n"
             "                     scan's camera coordinates\n"
             "  --level L          subdivision level of the exported mesh (default 2)\n"
             "  --animation        add the preview animation to the glTF\n"
             "  --points N         points per frame (default 1000)\n"
-            "  --iterations I     solver iterations per round (default 1, at most 14 rounds)\n");
+            "  --iterations I     solver iterations per round (default 1; at most 28 rounds, 48 when the\n"
+            "                     keypoints are reweighed for their noise)\n");
 }
 
 int cli_fit(int argc, char **argv) {

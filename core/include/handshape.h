@@ -765,7 +765,8 @@ HS_API hs_status hs_learn(const hs_dataset *dataset, const hs_learn_options *opt
 typedef struct hs_fit_options {
     uint32_t size;   /* sizeof(hs_fit_options) */
     int max_points;  /* points per frame after preprocessing (0: 1000) */
-    int iterations;  /* solver iterations per round (0: 1; a fit runs at most 14 rounds) */
+    int iterations;  /* solver iterations per round (0: 1; a fit runs at most 28 rounds, 48 when it
+                      * reweighs the keypoints: hs_fit_get_keypoint_error) */
     int threads;     /* worker threads (0: 1) */
 } hs_fit_options;
 
