@@ -54,8 +54,6 @@ struct hs__small_ws {
     unsigned free;
     int nf;          /* unknowns of the reduced system */
     int mf;          /* most f columns one point can touch */
-    size_t cap_n;    /* what the buffers hold: points, f unknowns, f columns per point */
-    int cap_nf, cap_mf;
     pt_info *pt;     /* N */
     int32_t *pool;   /* the map / idx / joints lists: a slot of `slot` entries per point */
     size_t slot;
@@ -123,22 +121,18 @@ static void pt_build(small_ws *w, size_t n) {
 }
 
 /* The problem's workspace for a solve of the unknowns `free`, allocated on
- * its first solve; every point's stencil lists rebuilt (its face may have
- * changed since the last solve). */
+ * its first solve (a problem's sizes are fixed at hs__lp_setup, which
+ * starts without one); every point's stencil lists rebuilt (its face may
+ * have changed since the last solve). */
 static hs_status ws_get(hs__lp *lp, unsigned free, small_ws **out) {
     const int K = lp->K, nd = lp->ndof;
     small_ws *w = lp->small_ws;
-    if (w && w->cap_n != lp->N) { /* (the problem's sizes do not change; be safe anyway) */
-        hs__solve_small_release(lp);
-        w = NULL;
-    }
     if (!w) {
         w = hs__calloc(1, sizeof *w, "fit solver");
         if (!w) return HS_ERR_NO_MEMORY;
-        w->cap_n = lp->N;
-        w->cap_nf = lp->F * nd + (K > 1 ? lp->S * (K - 1) : 0);
-        w->cap_mf = nd + (K > 1 ? K - 1 : 0);
-        const size_t N = lp->N, mf = (size_t)w->cap_mf, nf = (size_t)w->cap_nf;
+        /* sized for beta free, the largest system */
+        const size_t N = lp->N, mf = (size_t)nd + (K > 1 ? K - 1 : 0);
+        const size_t nf = (size_t)lp->F * nd + (K > 1 ? (size_t)lp->S * (K - 1) : 0);
         w->pt = hs__alloc(N, sizeof(pt_info), "fit solver");
         /* lists: per point at most a face's control points (map), as many
          * unique vertices, and 25 joints; any face's, since points walk */

@@ -14,6 +14,24 @@ def _import(dataset):
     assert res == {'FINISHED'}, err
 
 
+def _fit_subject(dataset, model, subject, **fit_options):
+    """Import the dataset, load the model, select one subject's scans and run the
+    fit operator on them, as an artist would; returns those scans."""
+    _import(dataset)
+    res, err = call_op(bpy.ops.handshape.load_model, filepath=model)
+    assert res == {'FINISHED'}, err
+    scans = [o for o in bpy.data.collections[subject].objects
+             if o.get(scene_build.PROP_KIND) == "scan"]
+    for o in bpy.context.selected_objects:
+        o.select_set(False)
+    for o in scans:
+        o.select_set(True)
+    bpy.context.view_layer.objects.active = scans[0]
+    res, err = call_op(bpy.ops.handshape.fit, **fit_options)
+    assert res == {'FINISHED'}, err
+    return scans
+
+
 def test_learn_blocking_end_to_end(clean_scene, dataset, tmp_path):
     _import(dataset)
     assert bpy.app.background
@@ -85,18 +103,7 @@ def test_learn_bad_option_reports_error(clean_scene, dataset, tmp_path):
 
 
 def test_fit_and_export(clean_scene, dataset, model_k3, tmp_path):
-    _import(dataset)
-    res, err = call_op(bpy.ops.handshape.load_model, filepath=model_k3)
-    assert res == {'FINISHED'}, err
-    scans = [o for o in bpy.data.collections["subject_001"].objects
-             if o.get(scene_build.PROP_KIND) == "scan"]
-    for o in bpy.context.selected_objects:
-        o.select_set(False)
-    for o in scans:
-        o.select_set(True)
-    bpy.context.view_layer.objects.active = scans[0]
-    res, err = call_op(bpy.ops.handshape.fit, iterations=5, max_points=300)
-    assert res == {'FINISHED'}, err
+    scans = _fit_subject(dataset, model_k3, "subject_001", iterations=5, max_points=300)
     hands = [o for o in bpy.data.objects if o.get(scene_build.PROP_KIND) == "fit_hand"]
     assert len(hands) == 2
     props = bpy.context.scene.handshape
@@ -191,18 +198,7 @@ def test_fit_reweighs_noisy_keypoints(clean_scene, model_k3, tmp_path):
         kp = fit.keypoint_error()
     assert kp["count"] == 50, kp
     assert kp["rms"] > 0.04 and 0.125 <= kp["weight_factor"] < 0.75, kp
-    _import(noisy)
-    res, err = call_op(bpy.ops.handshape.load_model, filepath=model_k3)
-    assert res == {'FINISHED'}, err
-    scans = [o for o in bpy.data.collections["subject_000"].objects
-             if o.get(scene_build.PROP_KIND) == "scan"]
-    for o in bpy.context.selected_objects:
-        o.select_set(False)
-    for o in scans:
-        o.select_set(True)
-    bpy.context.view_layer.objects.active = scans[0]
-    res, err = call_op(bpy.ops.handshape.fit, max_points=300)
-    assert res == {'FINISHED'}, err
+    _fit_subject(noisy, model_k3, "subject_000", max_points=300)
     summary = bpy.context.scene.handshape.last_fit_summary
     assert "keypoints" in summary and "weighed x0." in summary, summary
     print("\nfit: " + summary)

@@ -280,15 +280,13 @@ static void test_small_solver_matches_ceres(void) {
     hs_model_destroy(m);
 }
 
-/* The keypoint term sum over frames of |r|^2 at the current state. */
+/* The keypoint term sum over frames of |r|^2 at the current state (from
+ * the keypoints' RMS distance: |r| = w_kp |g_j - k_j|). */
 static double keypoint_cost(hs__lp *lp) {
     hs__lp_prepare_frames(lp, 0, lp->F, false);
-    double c = 0, r[3 * HS_NUM_JOINTS];
-    for (int f = 0; f < lp->F; f++) {
-        hs__lp_keypoint_residuals(lp, f, lp->theta + (size_t)f * lp->ndof, r, NULL, NULL, NULL);
-        for (int i = 0; i < 3 * HS_NUM_JOINTS; i++) c += r[i] * r[i];
-    }
-    return c;
+    int n = 0;
+    const double d = lp->w_kp * hs__lp_keypoint_rms(lp, &n);
+    return n * d * d;
 }
 
 /* In learning the keypoints weigh in with the joint basis free (the Ceres
@@ -382,12 +380,10 @@ static void test_fit_keypoint_noise(void) {
             char rep[600];
             snprintf(rep, sizeof rep, "%s/kp_fit.json", root);
             CHECK_OK(hs_fit_write_report(fit, m, rep));
-            FILE *fp = fopen(rep, "rb");
-            char buf[1 << 16];
-            size_t len = fp ? fread(buf, 1, sizeof buf - 1, fp) : 0;
-            buf[len] = 0;
-            if (fp) fclose(fp);
-            CHECK(strstr(buf, "\"weight_factor\"") != NULL && strstr(buf, "\"rms_mm\"") != NULL);
+            size_t len;
+            char *txt = (char *)tu_read_file(rep, &len);
+            CHECK(txt && strstr(txt, "\"weight_factor\"") != NULL && strstr(txt, "\"rms_mm\"") != NULL);
+            free(txt);
         }
         hs_fit_destroy(fit);
     }

@@ -51,20 +51,6 @@ static uint8_t *save_mem(const hs_model *m, size_t *n) {
     return b;
 }
 
-static uint8_t *read_file(const char *path, size_t *n) {
-    FILE *f = fopen(path, "rb");
-    *n = 0;
-    if (!f) return NULL;
-    fseek(f, 0, SEEK_END);
-    long len = ftell(f);
-    fseek(f, 0, SEEK_SET);
-    uint8_t *b = malloc(len > 0 ? (size_t)len : 1);
-    if (b && fread(b, 1, (size_t)len, f) != (size_t)len) { free(b); b = NULL; }
-    fclose(f);
-    if (b) *n = (size_t)len;
-    return b;
-}
-
 static void write_file(const char *path, const void *data, size_t n) {
     FILE *f = fopen(path, "wb");
     if (!f) return;
@@ -203,7 +189,7 @@ static void roundtrip_file(const hs_model *m, const char *name) {
     check_models_equal(m, l);
     CHECK_OK(hs_model_save(l, p2));
     size_t n1, n2, nm;
-    uint8_t *b1 = read_file(p1, &n1), *b2 = read_file(p2, &n2), *bm = save_mem(m, &nm);
+    uint8_t *b1 = tu_read_file(p1, &n1), *b2 = tu_read_file(p2, &n2), *bm = save_mem(m, &nm);
     CHECK(b1 && b2 && bm && n1 == n2 && n1 == nm && !memcmp(b1, b2, n1) && !memcmp(b1, bm, n1));
     if (l) pose_both(m, l);
     hs_model_destroy(l);
@@ -574,7 +560,7 @@ static void test_atomic_save(void) {
     write_file(path, junk, nm * 3);
     CHECK_OK(hs_model_save(g_k3, path));
     size_t nf;
-    uint8_t *bf = read_file(path, &nf);
+    uint8_t *bf = tu_read_file(path, &nf);
     CHECK(bf && nf == nm && !memcmp(bf, bm, nm));
     free(bf);
     CHECK(count_dir_entries(sub) == 1); /* no temporary left behind */
@@ -583,7 +569,7 @@ static void test_atomic_save(void) {
     memset(&fake, 0, sizeof fake);
     CHECK_ERR(hs_model_save(&fake, path), HS_ERR_INVALID_ARGUMENT);
     CHECK_ERR(hs_model_save(NULL, path), HS_ERR_INVALID_ARGUMENT);
-    bf = read_file(path, &nf);
+    bf = tu_read_file(path, &nf);
     CHECK(bf && nf == nm && !memcmp(bf, bm, nm));
     free(bf);
     /* a target that cannot be replaced (a folder): HS_ERR_IO, nothing left over */
@@ -596,7 +582,7 @@ static void test_atomic_save(void) {
     CHECK(strstr(hs_last_error(), "target.hsm") != NULL);
     struct stat st;
     CHECK(stat(dirt, &st) == 0 && S_ISDIR(st.st_mode));
-    bf = read_file(path, &nf);
+    bf = tu_read_file(path, &nf);
     CHECK(bf && nf == 3 && !memcmp(bf, "old", 3));
     free(bf);
     CHECK(count_dir_entries(sub) == 2); /* over.hsm, target.hsm: the temporary was removed */
@@ -609,7 +595,7 @@ static void test_atomic_save(void) {
         CHECK_ERR(hs_model_save(g_template, path), HS_ERR_IO);
         CHECK(strstr(hs_last_error(), "Permission denied") != NULL);
         chmod(sub, 0755);
-        bf = read_file(path, &nf);
+        bf = tu_read_file(path, &nf);
         CHECK(bf && nf == nm && !memcmp(bf, bm, nm));
         free(bf);
     } else {

@@ -27,27 +27,14 @@ static const char *tmpdir(const char *name) {
     return b;
 }
 
-static unsigned char *slurp(const char *path, size_t *n) {
-    FILE *f = fopen(path, "rb");
-    if (!f) return NULL;
-    fseek(f, 0, SEEK_END);
-    long sz = ftell(f);
-    fseek(f, 0, SEEK_SET);
-    unsigned char *b = malloc((size_t)sz + 1);
-    *n = fread(b, 1, (size_t)sz, f);
-    fclose(f);
-    return b;
-}
-
 /* ---- the true surface: binary PLY reader and point-to-mesh distance -------------- */
 
 typedef struct mesh { int nv, nf; double *v; int32_t *f; } mesh;
 
 static int read_ply(const char *path, mesh *m) {
     size_t n;
-    unsigned char *b = slurp(path, &n);
+    unsigned char *b = tu_read_file(path, &n);
     if (!b) return 0;
-    b[n - 1 < n ? n - 1 : 0] = b[n - 1];
     char *end = strstr((char *)b, "end_header\n");
     int ok = 0;
     if (end && sscanf(strstr((char *)b, "element vertex"), "element vertex %d", &m->nv) == 1 &&
@@ -229,7 +216,7 @@ static void test_bad_options(void) {
 
 static int same_file(const char *a, const char *b) {
     size_t na = 0, nb = 0;
-    unsigned char *x = slurp(a, &na), *y = slurp(b, &nb);
+    unsigned char *x = tu_read_file(a, &na), *y = tu_read_file(b, &nb);
     int same = x && y && na == nb && memcmp(x, y, na) == 0;
     free(x); free(y);
     return same;

@@ -93,6 +93,20 @@ static inline hs_synth_options tu_synth_options(int subjects, int frames) {
     return o;
 }
 
+/* A whole file, NUL-terminated (so text can be searched with strstr);
+ * *n: its length. NULL if it cannot be read whole. The caller frees. */
+static inline unsigned char *tu_read_file(const char *path, size_t *n) {
+    *n = 0;
+    FILE *f = fopen(path, "rb");
+    if (!f) return NULL;
+    long len = fseek(f, 0, SEEK_END) == 0 ? ftell(f) : -1;
+    unsigned char *b = len >= 0 && fseek(f, 0, SEEK_SET) == 0 ? (unsigned char *)malloc((size_t)len + 1) : NULL;
+    if (b && fread(b, 1, (size_t)len, f) != (size_t)len) { free(b); b = NULL; }
+    fclose(f);
+    if (b) { b[len] = 0; *n = (size_t)len; }
+    return b;
+}
+
 /* Remove a file or a folder tree (test temp folders). POSIX. */
 #include <dirent.h>
 #include <unistd.h>
