@@ -39,6 +39,7 @@ static int exists(const char *p) {
 }
 
 static double g_noise = 0, g_kp_noise = 0; /* --noise, --keypoint-noise of the synthesized data (0: defaults) */
+static int g_kp_outliers = 0;                /* --keypoint-outliers: percent of gross keypoint errors */
 
 static void synth(const char *dir, int subjects, int frames, int first, int clean, int full, int no_forearm) {
     if (exists(dir)) return;
@@ -54,6 +55,7 @@ static void synth(const char *dir, int subjects, int frames, int first, int clea
     o.no_forearm = no_forearm;
     o.depth_noise = g_noise;
     o.keypoint_noise = g_kp_noise;
+    o.keypoint_outlier_percent = g_kp_outliers;
     double t0 = bench_now();
     if (hs_synth_dataset(dir, &o, NULL, NULL) != HS_OK) {
         fprintf(stderr, "synth %s: %s\n", dir, hs_last_error());
@@ -338,6 +340,7 @@ int main(int argc, char **argv) {
         else if (!strcmp(argv[i], "--fit-tolerance") && i + 1 < argc) g_fit_tol = atof(argv[++i]);
         else if (!strcmp(argv[i], "--noise") && i + 1 < argc) g_noise = atof(argv[++i]);
         else if (!strcmp(argv[i], "--keypoint-noise") && i + 1 < argc) g_kp_noise = atof(argv[++i]);
+        else if (!strcmp(argv[i], "--keypoint-outliers") && i + 1 < argc) g_kp_outliers = atoi(argv[++i]);
         else if (!strcmp(argv[i], "--fit-iterations") && i + 1 < argc) g_fit_iters = atoi(argv[++i]);
         else if (!strcmp(argv[i], "--smoothness") && i + 1 < argc) smooth = atof(argv[++i]);
         else if (!strcmp(argv[i], "--models") && i + 1 < argc) models_dir = argv[++i];
@@ -353,6 +356,7 @@ int main(int argc, char **argv) {
     if (nofa) strcat(tag, "_noarm");
     if (g_noise > 0) { snprintf(part, sizeof part, "_n%g", g_noise); strcat(tag, part); }
     if (g_kp_noise != 0) { snprintf(part, sizeof part, "_kp%g", g_kp_noise); strcat(tag, part); }
+    if (g_kp_outliers != 0) { snprintf(part, sizeof part, "_kpo%d", g_kp_outliers); strcat(tag, part); }
     snprintf(train, sizeof train, "%s/train_s%d_f%d%s%s%s", data, S, F, clean ? "_clean" : "", full ? "_full" : "", tag);
     char first_tag[32] = "";
     if (TFIRST != 1000) snprintf(first_tag, sizeof first_tag, "_from%d", TFIRST); /* e.g. a validation set */

@@ -80,7 +80,8 @@ def main(out):
         table("Personalization from 1, 2 and 5 frames (K = %d, partial): neutral shape" % k4, rows, "neutral_mean")
         table("Personalization from 1, 2 and 5 frames (K = %d, partial): posed true surface" % k4, rows, "posed_mean")
         rows = [("default", "partial_K%d" % k4), ("sensor noise x2", "partial_K%d_noise2" % k4),
-                ("keypoint noise 20 mm", "partial_K%d_kpnoise20" % k4)]
+                ("keypoint noise 20 mm", "partial_K%d_kpnoise20" % k4),
+                ("keypoint outliers 20 %", "partial_K%d_kpoutliers20" % k4)]
         table("Robustness (K = %d, partial): posed true surface" % k4, rows, "posed_mean")
         table("Robustness (K = %d, partial): neutral shape" % k4, rows, "neutral_mean")
         oracle = dict(runs.get("partial_K%d_oracle" % k4, ({}, {}, {}))[1])

@@ -40,6 +40,8 @@ K4="${HS_EXP_K:-4}"
 for T in 1 5; do run "partial_K${K4}_frames$T" --components "$K4" --test-frames "$T" --models "$out/models_K${K4}"; done
 run "partial_K${K4}_noise2" --components "$K4" --test-frames 2 --noise 2
 run "partial_K${K4}_kpnoise20" --components "$K4" --test-frames 2 --keypoint-noise 0.02
+# a tracker that loses fingers: 20 % of the keypoints 30-60 mm off, in learning and test data
+run "partial_K${K4}_kpoutliers20" --components "$K4" --test-frames 2 --keypoint-outliers 20
 # what bounds the comparison: each test subject's own shape, and the PCA span
 # with its best beta, fitted like the learned models (bench_learn --oracle)
 run "partial_K${K4}_oracle" --components "$K4" --test-frames 2 --method pca --models "$out/models_K${K4}" --oracle

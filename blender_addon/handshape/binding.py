@@ -119,7 +119,7 @@ class hs_synth_options(ctypes.Structure):
                 ("clean", ctypes.c_int), ("full_visibility", ctypes.c_int),
                 ("full_points", ctypes.c_int), ("left_fraction_percent", ctypes.c_int),
                 ("first_subject", ctypes.c_int), ("no_forearm", ctypes.c_int),
-                ("no_wall", ctypes.c_int)]
+                ("no_wall", ctypes.c_int), ("keypoint_outlier_percent", ctypes.c_int)]
 
 
 def _options(cls, **kw):
@@ -210,6 +210,7 @@ _SIGNATURES = {
     "hs_fit_get_pose": (_S, [_P, ctypes.c_int, _D, _SZ]),
     "hs_fit_get_frame_error": (_S, [_P, ctypes.c_int, _D, _D, _D, ctypes.POINTER(_SZ)]),
     "hs_fit_get_keypoint_error": (_S, [_P, _D, ctypes.POINTER(ctypes.c_int), _D]),
+    "hs_fit_get_keypoint_weights": (_S, [_P, ctypes.c_int, _D, _SZ, ctypes.POINTER(ctypes.c_int)]),
     "hs_fit_get_posed_mesh": (_S, [_P, ctypes.c_int, _D, _SZ, ctypes.POINTER(ctypes.c_int)]),
     "hs_fit_write_report": (_S, [_P, _P, _STR]),
 }
@@ -748,6 +749,16 @@ class Fit(_Handle):
         _check(self._lib.hs_fit_get_keypoint_error(self.handle, ctypes.byref(rms), ctypes.byref(n),
                                                    ctypes.byref(factor)))
         return {"rms": rms.value, "count": n.value, "weight_factor": factor.value}
+
+    def keypoint_weights(self, frame):
+        """How much the fit trusted the frame's keypoints: (25 weights in joint
+        order: 1 trusted, below 1 weighed down as a tracker's gross error, 0
+        absent; how many were weighed below 1/2)."""
+        w = np.zeros(25, dtype=np.float64)
+        n = ctypes.c_int()
+        _check(self._lib.hs_fit_get_keypoint_weights(self.handle, int(frame), _arr(w, np.float64)[0], w.size,
+                                                     ctypes.byref(n)))
+        return w, n.value
 
     def posed_mesh(self, frame):
         """(vertices (M,3) camera frame, mirrored bool)."""

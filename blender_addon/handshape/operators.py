@@ -652,6 +652,7 @@ class HANDSHAPE_OT_fit(_LibraryOperator, bpy.types.Operator):
                 beta = fit.beta()
                 errs = [fit.frame_error(i)["mean"] * 1e3 for i in range(fit.num_frames)]
                 kp = fit.keypoint_error()
+                distrusted = sum(fit.keypoint_weights(i)[1] for i in range(fit.num_frames))
         except binding.HandshapeError as e:
             self.report({'ERROR'}, "Fit failed: %s" % e)
             return {'CANCELLED'}
@@ -662,6 +663,9 @@ class HANDSHAPE_OT_fit(_LibraryOperator, bpy.types.Operator):
             # the user's tracker is noisier (or better) than the weight's tuning
             props.last_fit_summary += "; keypoints %.0f mm RMS, weighed x%.2f" % (
                 kp["rms"] * 1e3, kp["weight_factor"])
+        if distrusted:
+            # a tracker's gross errors (a lost finger), weighed down
+            props.last_fit_summary += "; %d keypoint%s distrusted" % (distrusted, "s" if distrusted > 1 else "")
         for o in context.selected_objects:
             o.select_set(False)
         for h in hands:

@@ -82,6 +82,15 @@ int cli_fit(int argc, char **argv) {
         hs_fit_get_frame_error(fit, i, &mean, &med, &p95, &np);
         printf("  frame %d: %zu points, scan to fit mean %.2f mm, median %.2f mm, 95th %.2f mm  (%s)\n", i, np,
                1e3 * mean, 1e3 * med, 1e3 * p95, scans[i]);
+        double kw[25];
+        int lost = 0;
+        if (hs_fit_get_keypoint_weights(fit, i, kw, 25, &lost) == HS_OK && lost > 0) {
+            printf("           %d keypoint%s distrusted (far from the fitted joints, weighed down):", lost,
+                   lost > 1 ? "s" : "");
+            for (int j = 0, first = 1; j < 25; j++)
+                if (kw[j] > 0 && kw[j] < 0.5) { printf("%s %s", first ? "" : ",", hs_joint_name(j)); first = 0; }
+            printf("\n");
+        }
         if (hs_fit_true_surface_error(fit, m, i, &mean, &med, &p95) == HS_OK)
             printf("           true surface to fit (ground truth): mean %.2f mm, median %.2f mm, 95th %.2f mm\n",
                    1e3 * mean, 1e3 * med, 1e3 * p95);

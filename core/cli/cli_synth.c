@@ -14,7 +14,8 @@
 static void help(FILE *f) {
     fprintf(f,
             "usage: handshape synth OUT_FOLDER [--subjects N] [--frames F] [--seed S] [--clean] [--full]\n"
-            "                       [--noise X] [--keypoint-noise M] [--first-subject I] [--left P]\n"
+            "                       [--noise X] [--keypoint-noise M] [--keypoint-outliers P]\n"
+            "                       [--first-subject I] [--left P]\n"
             "                       [--no-forearm] [--no-wall]\n\n"
             "Writes a synthetic dataset: OUT_FOLDER/subject_XXX/frame_YY.json + .png (16-bit depth, mm)\n"
             "with ground truth (true pose, keypoints, the posed true surface frame_YY_true.ply, the\n"
@@ -26,6 +27,8 @@ static void help(FILE *f) {
             "  --full              complete data: a PLY point cloud over the whole true surface per frame\n"
             "  --noise X           axial noise multiplier (default 1 = Kinect-class)\n"
             "  --keypoint-noise M  sigma of the init keypoints, metres (default 0.010; 0 = exact)\n"
+            "  --keypoint-outliers P  percent of init keypoints moved 30-60 mm off, as by a\n"
+            "                      tracker that loses a finger (default 0)\n"
             "  --first-subject I   index of the first subject (test populations apart from training)\n"
             "  --left P            percent of left-hand subjects (default 0)\n"
             "  --no-forearm        do not render the forearm\n"
@@ -105,6 +108,8 @@ int cli_synth(int argc, char **argv) {
         } else if (!strcmp(a, "--keypoint-noise") && has) {
             if (!parse_double(argv[++i], a, &kpn)) return 2;
             if (kpn < 0) { fprintf(stderr, "handshape synth: --keypoint-noise must be >= 0, got %g\n", kpn); return 2; }
+        } else if (!strcmp(a, "--keypoint-outliers") && has) {
+            if (!parse_int(argv[++i], a, &o.keypoint_outlier_percent)) return 2;
         } else if (!strcmp(a, "--first-subject") && has) {
             if (!parse_int(argv[++i], a, &o.first_subject)) return 2;
         } else if (!strcmp(a, "--left") && has) {

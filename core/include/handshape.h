@@ -547,6 +547,10 @@ typedef struct hs_synth_options {
                                    ranges do not overlap */
     int no_forearm;             /* 1: do not render the forearm */
     int no_wall;                /* 1: empty background (0 = no data) instead of a wall */
+    int keypoint_outlier_percent; /* share of init.keypoints, 0..100, given a gross error as a tracker
+                                   that loses a finger does: moved 30-60 mm in a random direction on
+                                   top of keypoint_noise (0: none; ground_truth.keypoint_outliers
+                                   lists them) */
 } hs_synth_options;
 
 
@@ -805,6 +809,15 @@ HS_API hs_status hs_fit_get_frame_error(const hs_fit *fit, int frame, double *me
  * the new weight. Outputs may be NULL. */
 HS_API hs_status hs_fit_get_keypoint_error(const hs_fit *fit, double *rms, int *num_keypoints,
                                            double *weight_factor);
+/* How much the fit trusted frame `frame`'s keypoints, in joint order
+ * (weights: 25 values). 1: weighed fully; below 1: farther from its fitted
+ * joint than the others suggest, as a tracker's gross error (a lost or
+ * swapped finger) is, and weighed down: (c / e)^2 at a distance e beyond
+ * c = 2 x the median keypoint distance (at least 5 mm); 0: the frame's
+ * sidecar does not give that joint. *num_distrusted (may be NULL): how
+ * many of the frame's keypoints were weighed below 1/2. */
+HS_API hs_status hs_fit_get_keypoint_weights(const hs_fit *fit, int frame, double *weights, size_t weights_count,
+                                             int *num_distrusted);
 /* The frame's posed control mesh (3 * num_vertices doubles) in the scan's
  * camera coordinates; *mirrored (may be NULL) is 1 for a left hand, whose
  * triangles then wind the other way (reverse them to keep outward normals). */

@@ -4,6 +4,7 @@
  */
 #include "evaluate.h"
 #include "learn.h"
+#include "skeleton.h"
 
 #include <jansson.h>
 #include <stdio.h>
@@ -134,6 +135,22 @@ hs_status hs_fit_get_keypoint_error(const hs_fit *f, double *rms, int *num_keypo
     return HS_OK;
 }
 
+hs_status hs_fit_get_keypoint_weights(const hs_fit *f, int frame, double *weights, size_t count, int *distrusted) {
+    const char *fn = "hs_fit_get_keypoint_weights";
+    HS_TRY(check_fit(f, fn));
+    HS_TRY(check_frame(f, frame, fn));
+    HS_TRY(hs__check_ptr(weights, fn, "weights"));
+    HS_TRY(hs__check_count(count, HS_NUM_JOINTS, fn, "weights"));
+    const double *w = f->res.kp_wt + (size_t)frame * HS_NUM_JOINTS;
+    memcpy(weights, w, sizeof(double) * HS_NUM_JOINTS);
+    if (distrusted) {
+        *distrusted = 0;
+        for (int j = 0; j < HS_NUM_JOINTS; j++) *distrusted += w[j] > 0 && w[j] < 0.5;
+    }
+    hs__clear_error();
+    return HS_OK;
+}
+
 hs_status hs_fit_get_frame_error(const hs_fit *f, int frame, double *mean, double *median, double *p95,
                                  size_t *num_points) {
     const char *fn = "hs_fit_get_frame_error";
@@ -188,6 +205,7 @@ hs_status hs_fit_write_report(const hs_fit *f, const hs_model *model, const char
     json_object_set_new(kp, "count", json_integer(f->res.kp_count));
     json_object_set_new(kp, "rms_mm", json_real(1e3 * f->res.kp_rms));
     json_object_set_new(kp, "weight_factor", json_real(f->res.kp_factor));
+    json_object_set_new(kp, "distrusted", json_integer(f->res.kp_distrusted));
     json_object_set_new(root, "keypoints", kp);
     json_t *frames = json_array();
     for (int i = 0; i < f->F; i++) {
@@ -200,6 +218,12 @@ hs_status hs_fit_write_report(const hs_fit *f, const hs_model *model, const char
         json_object_set_new(r, "median_mm", json_real(1e3 * f->res.frame_stats[3 * i + 1]));
         json_object_set_new(r, "p95_mm", json_real(1e3 * f->res.frame_stats[3 * i + 2]));
         json_object_set_new(fr, "residual", r);
+        json_t *lost = json_array();
+        for (int j = 0; j < HS_NUM_JOINTS; j++) {
+            const double w = f->res.kp_wt[(size_t)i * HS_NUM_JOINTS + j];
+            if (w > 0 && w < 0.5) json_array_append_new(lost, json_string(hs__joint_names[j]));
+        }
+        json_object_set_new(fr, "keypoints_distrusted", lost);
         json_object_set_new(fr, "theta", jarray(f->res.theta + (size_t)i * f->ndof, (size_t)f->ndof));
         json_array_append_new(frames, fr);
     }

@@ -13,10 +13,15 @@
 #include "pose.h"
 #include "skeleton.h"
 
+#include <stdlib.h>
 #include <string.h>
 
 #define IK_MAX_ITER 100
 #define IK_LIMIT_WEIGHT 1.0  /* residual per radian outside a limit (keypoints are in metres) */
+#ifndef IK_ROBUST
+#define IK_ROBUST 2.0        /* keypoints beyond this many median distances are weighed down */
+#endif
+#define IK_ROBUST_PASSES 3
 
 /* Rotation R minimizing sum |R s_i - t_i|^2 for centred point sets (Horn 1987). */
 static void horn_rotation(int n, const double *src, const double *dst, double *R) {
@@ -99,7 +104,7 @@ static bool is_strict_ancestor(int a, int j) {
 
 /* Cost and, if JtJ != NULL, the normal equations of the IK energy. */
 static double ik_energy(const hs_model *m, const double *L, const double *kp, const int32_t *present,
-                        double sigma, const double *theta, double *JtJ, double *Jtr) {
+                        const double *wt, double sigma, const double *theta, double *JtJ, double *Jtr) {
     const int nd = m->ndof;
     hs__fk fk;
     hs__fk_compute(m, L, theta, &fk);
@@ -113,7 +118,8 @@ static double ik_energy(const hs_model *m, const double *L, const double *kp, co
         if (!present[j]) continue;
         double r[3];
         hs__v3_sub(&fk.g[3 * j], &kp[3 * j], r);
-        cost += hs__v3_dot(r, r);
+        const double w = wt ? wt[j] : 1.0;
+        cost += w * hs__v3_dot(r, r);
         if (!JtJ) continue;
         memset(J, 0, sizeof J);
         double q[3];
@@ -133,10 +139,10 @@ static double ik_energy(const hs_model *m, const double *L, const double *kp, co
             }
         }
         for (int a = 0; a < nd; a++) {
-            for (int c = 0; c < 3; c++) Jtr[a] += J[c * nd + a] * r[c];
+            for (int c = 0; c < 3; c++) Jtr[a] += w * J[c * nd + a] * r[c];
             for (int b = 0; b <= a; b++) {
                 double s = J[a] * J[b] + J[nd + a] * J[nd + b] + J[2 * nd + a] * J[2 * nd + b];
-                JtJ[a * nd + b] += s;
+                JtJ[a * nd + b] += w * s;
             }
         }
     }
@@ -177,6 +183,74 @@ static double ik_energy(const hs_model *m, const double *L, const double *kp, co
     return cost;
 }
 
+/* Levenberg-Marquardt on the IK energy from theta (updated); returns the
+ * iterations. */
+static int ik_lm(const hs_model *m, const double *L, const double *kp, const int32_t *present, const double *wt,
+                 double sigma, double *theta) {
+    const int nd = m->ndof;
+    double A[HS__MAX_DOFS * HS__MAX_DOFS], g[HS__MAX_DOFS], JtJ[HS__MAX_DOFS * HS__MAX_DOFS];
+    double trial[HS__MAX_DOFS];
+    double mu = 1e-4, cost = ik_energy(m, L, kp, present, wt, sigma, theta, JtJ, g);
+    int it = 0;
+    for (; it < IK_MAX_ITER; it++) {
+        bool improved = false;
+        for (int tries = 0; tries < 12 && !improved; tries++) {
+            memcpy(A, JtJ, sizeof(double) * nd * nd);
+            for (int d = 0; d < nd; d++) { A[d * nd + d] += mu * (1.0 + JtJ[d * nd + d]); trial[d] = -g[d]; }
+            if (!cholesky_solve(nd, A, trial)) { mu *= 10; continue; }
+            for (int d = 0; d < nd; d++) trial[d] += theta[d];
+            double c2 = ik_energy(m, L, kp, present, wt, sigma, trial, NULL, NULL);
+            if (c2 < cost) {
+                double gain = cost - c2;
+                memcpy(theta, trial, sizeof(double) * nd);
+                cost = ik_energy(m, L, kp, present, wt, sigma, theta, JtJ, g);
+                mu = fmax(mu * 0.3, 1e-10);
+                improved = true;
+                if (gain < 1e-14 * (1 + cost)) it = IK_MAX_ITER; /* converged */
+            } else {
+                mu *= 10;
+            }
+        }
+        if (!improved) break;
+    }
+    return it > IK_MAX_ITER ? IK_MAX_ITER : it;
+}
+
+static int cmp_dist(const void *a, const void *b) {
+    const double x = *(const double *)a, y = *(const double *)b;
+    return x < y ? -1 : x > y;
+}
+
+double hs__kp_robust_threshold(double *dist, size_t n, double factor) {
+    if (!n) return HS__KP_ROBUST_FLOOR;
+    qsort(dist, n, sizeof(double), cmp_dist);
+    return fmax(HS__KP_ROBUST_FLOOR, factor * dist[n / 2]);
+}
+
+/* The robust weights at theta into wt (25); 0 when none is below 1 (all
+ * keypoints within the threshold: nothing to reweigh). */
+static int robust_weights(const hs_model *m, const double *L, const double *kp, const int32_t *present,
+                          const double *theta, double *wt) {
+    if (!(IK_ROBUST > 0)) return 0;
+    hs__fk fk;
+    hs__fk_compute(m, L, theta, &fk);
+    double e[HS_NUM_JOINTS], sorted[HS_NUM_JOINTS];
+    size_t n = 0;
+    for (int j = 0; j < HS_NUM_JOINTS; j++) {
+        double r[3];
+        hs__v3_sub(&fk.g[3 * j], &kp[3 * j], r);
+        e[j] = hs__v3_norm(r);
+        if (present[j]) sorted[n++] = e[j];
+    }
+    const double c = hs__kp_robust_threshold(sorted, n, IK_ROBUST);
+    int any = 0;
+    for (int j = 0; j < HS_NUM_JOINTS; j++) {
+        wt[j] = present[j] ? hs__kp_robust_weight(e[j], c) : 1.0;
+        any |= wt[j] < 1;
+    }
+    return any;
+}
+
 hs_status hs__ik_solve(const hs_model *m, const double *L, const double *kp, const int32_t *present,
                        double sigma, double *theta, hs__ik_result *res) {
     const int nd = m->ndof;
@@ -208,30 +282,14 @@ hs_status hs__ik_solve(const hs_model *m, const double *L, const double *kp, con
     hs__v3_add(cd, Ro, theta);
     hs__matrix_to_rotvec(R, theta + 3);
 
-    double A[HS__MAX_DOFS * HS__MAX_DOFS], g[HS__MAX_DOFS], JtJ[HS__MAX_DOFS * HS__MAX_DOFS];
-    double trial[HS__MAX_DOFS];
-    double mu = 1e-4, cost = ik_energy(m, L, kp, present, sigma, theta, JtJ, g);
-    int it = 0;
-    for (; it < IK_MAX_ITER; it++) {
-        bool improved = false;
-        for (int tries = 0; tries < 12 && !improved; tries++) {
-            memcpy(A, JtJ, sizeof(double) * nd * nd);
-            for (int d = 0; d < nd; d++) { A[d * nd + d] += mu * (1.0 + JtJ[d * nd + d]); trial[d] = -g[d]; }
-            if (!cholesky_solve(nd, A, trial)) { mu *= 10; continue; }
-            for (int d = 0; d < nd; d++) trial[d] += theta[d];
-            double c2 = ik_energy(m, L, kp, present, sigma, trial, NULL, NULL);
-            if (c2 < cost) {
-                double gain = cost - c2;
-                memcpy(theta, trial, sizeof(double) * nd);
-                cost = ik_energy(m, L, kp, present, sigma, theta, JtJ, g);
-                mu = fmax(mu * 0.3, 1e-10);
-                improved = true;
-                if (gain < 1e-14 * (1 + cost)) it = IK_MAX_ITER; /* converged */
-            } else {
-                mu *= 10;
-            }
-        }
-        if (!improved) break;
+    int it = ik_lm(m, L, kp, present, NULL, sigma, theta);
+    /* a tracker's gross errors (a lost finger): reweighed least squares
+     * with the keypoints farther than IK_ROBUST x the median distance
+     * weighed (c / e)^2, as fits do (learn_problem.h, kp_robust) */
+    for (int pass = 0; pass < IK_ROBUST_PASSES; pass++) {
+        double wt[HS_NUM_JOINTS];
+        if (!robust_weights(m, L, kp, present, theta, wt)) break;
+        it += ik_lm(m, L, kp, present, wt, sigma, theta);
     }
     hs__fk fk;
     hs__fk_compute(m, L, theta, &fk);
@@ -247,7 +305,7 @@ hs_status hs__ik_solve(const hs_model *m, const double *L, const double *kp, con
         np++;
     }
     if (res) {
-        res->iterations = it > IK_MAX_ITER ? IK_MAX_ITER : it;
+        res->iterations = it;
         res->rms = sqrt(sum / np);
         res->max_err = mx;
     }

@@ -33,6 +33,17 @@ typedef struct hs__ik_result {
  * prior, else HS__IK_SIGMA_GENERIC. */
 double hs__ik_default_sigma(const hs_model *m);
 
+/* Robust keypoints (IK and fits): a tracker's gross errors, such as a lost
+ * finger, are weighed down. A keypoint farther than c from its joint gets
+ * the weight (c / e)^2 on its squared residual (least squares within c,
+ * a logarithmic loss beyond), c = factor x the median distance of the
+ * keypoints and at least HS__KP_ROBUST_FLOOR, so exact keypoints are not
+ * all "outliers" of a tiny median. hs__kp_robust_threshold sorts dist
+ * (n values) in place and returns c (HS__KP_ROBUST_FLOOR when n is 0). */
+#define HS__KP_ROBUST_FLOOR 0.005
+double hs__kp_robust_threshold(double *dist, size_t n, double factor);
+static inline double hs__kp_robust_weight(double e, double c) { return e > c ? (c / e) * (c / e) : 1.0; }
+
 /* keypoints: 75 doubles (joint order), present: 25 flags; L: the rest joint
  * locations of the subject (L(beta)); sigma: the keypoints' noise (metres,
  * > 0), which weighs the joint-angle prior; theta: ndof out. Needs the wrist

@@ -174,13 +174,22 @@ static hs_status pca(int S, size_t D, const double *X, int K, double *basis, dou
 #define HS__KP_BAND 1.25
 #define HS__KP_FACTOR_MIN 0.125
 #define HS__KP_FACTOR_MAX 2.0
+/* Gross keypoint errors (a tracker that loses a finger) are weighed down
+ * beyond this many times the median keypoint distance (kp_robust). */
+#ifndef HS__KP_ROBUST
+#define HS__KP_ROBUST 2.0
+#endif
+#ifndef HS__LEARN_KP_ROBUST
+#define HS__LEARN_KP_ROBUST 3.0
+#endif
 
 /* The factor for lp's keypoint weight from its keypoints' spread at the
  * current poses (1: keep the weight). Too few keypoints to tell (< 10)
  * keep the weight. */
-static double keypoint_weight_factor(const hs__lp *lp) {
+static double keypoint_weight_factor(hs__lp *lp) {
     int n = 0;
-    const double rms = hs__lp_keypoint_rms(lp, &n);
+    if (hs__lp_update_keypoint_weights(lp) != HS_OK) return 1;
+    const double rms = hs__lp_keypoint_rms_weighted(lp, &n);
     if (n < 10 || !(rms > 0)) return 1;
     const double f = HS__KP_REF_RMS / rms;
     if (f > 1 / HS__KP_BAND && f < HS__KP_BAND) return 1;
@@ -254,6 +263,7 @@ static hs_status complete_one(void *user, int s, hs__run *run) {
         ls.robust_scale = c->o->robust_scale;
         ls.w_lap *= c->o->smoothness;
         ls.w_kp = c->w_kp; /* evidence of the subject's joints (why: at the joint fit) */
+        ls.kp_robust = HS__LEARN_KP_ROBUST;
         memcpy(ls.face, c->face + v.n0, sizeof(int32_t) * v.d.N);
         memcpy(ls.ab, c->ab + 2 * v.n0, sizeof(double) * 2 * v.d.N);
         char name[64];
@@ -475,6 +485,7 @@ hs_status hs__learn_frames(const hs_model *tmpl, const hs__frames *d, const hs_l
      * barely pin near where the tracker saw them (training poses 8.5 -> 7.9
      * deg from the truth, points to the posed template 3.76 -> 2.25 mm) */
     lp0.w_kp = HS__W_KEYPOINTS;
+    lp0.kp_robust = HS__LEARN_KP_ROBUST;
     if ((st = hs__lp_init_correspondences(&lp0, o.threads)) != HS_OK) goto done;
     if ((st = hs__lp_stage(&lp0, HS__FREE_THETA | HS__FREE_CORR, 1, 8, "pose fit", run)) != HS_OK) goto done;
     if (rep) hs__lp_point_errors(&lp0, &rep->template_error, &rep->template_median, &rep->template_p95);
@@ -588,6 +599,7 @@ hs_status hs__learn_frames(const hs_model *tmpl, const hs__frames *d, const hs_l
          * 5000-5039, posed mm: 1.811 / 2.028 against 1.823 / 2.070 with
          * w_kp (docs/learning.md). */
         lp.w_kp = HS__W_KEYPOINTS;
+        lp.kp_robust = HS__LEARN_KP_ROBUST;
         memcpy(lp.face, face, sizeof(int32_t) * d->N);
         memcpy(lp.ab, ab, sizeof(double) * 2 * d->N);
         unsigned fr = HS__FREE_THETA | HS__FREE_BETA | HS__FREE_BASIS | HS__FREE_JOINTS | HS__FREE_CORR;
@@ -684,6 +696,7 @@ hs_status hs__fit_frames(const hs_model *model, const hs__frames *d, hs__run *ru
             lp.w_pose_learned = HS__W_POSE_LEARNED;
         }
         lp.w_kp = HS__W_KEYPOINTS;
+        lp.kp_robust = HS__KP_ROBUST;
         lp.reanchor_iters = HS__FIT_REANCHOR_ITERS;
         run->stage_tolerance = HS__FIT_STAGE_TOLERANCE;
         if (!run->nested) {
@@ -714,13 +727,21 @@ hs_status hs__fit_frames(const hs_model *model, const hs__frames *d, hs__run *ru
     if (st == HS_OK && res) {
         res->kp_factor = kp_factor;
         res->kp_rms = hs__lp_keypoint_rms(&lp, &res->kp_count);
+        /* the weights at the fitted poses: what the fit trusted in the end */
+        if (st == HS_OK) st = hs__lp_update_keypoint_weights(&lp);
+        res->kp_distrusted = hs__lp_keypoint_outliers(&lp);
+        res->kp_wt = hs__alloc((size_t)d->F * HS_NUM_JOINTS, sizeof(double), "keypoint weights");
+        if (res->kp_wt)
+            for (size_t q = 0; q < (size_t)d->F * HS_NUM_JOINTS; q++)
+                res->kp_wt[q] = !d->kp_present[q] ? 0.0 : lp.kp_wt ? lp.kp_wt[q] : 1.0;
         hs__lp_point_errors(&lp, &res->mean, &res->median, &res->p95);
         res->beta = hs__alloc((size_t)d->S * K, sizeof(double), "fitted beta");
         res->theta = hs__alloc((size_t)d->F * nd, sizeof(double), "fitted poses");
         res->P = hs__alloc((size_t)d->F * 3 * model->nv, sizeof(double), "fitted meshes");
         res->frame_stats = hs__alloc((size_t)d->F * 3, sizeof(double), "fit statistics");
         res->frame_points = hs__alloc((size_t)d->F, sizeof(size_t), "fit point counts");
-        if (!res->beta || !res->theta || !res->P || !res->frame_stats || !res->frame_points) st = HS_ERR_NO_MEMORY;
+        if (!res->beta || !res->theta || !res->P || !res->frame_stats || !res->frame_points || !res->kp_wt)
+            st = HS_ERR_NO_MEMORY;
         else {
             for (int f = 0; f < d->F; f++)
                 hs__lp_frame_errors(&lp, f, &res->frame_stats[3 * f], &res->frame_stats[3 * f + 1],
@@ -742,7 +763,7 @@ hs_status hs__fit_frames(const hs_model *model, const hs__frames *d, hs__run *ru
 
 void hs__fit_result_free(hs__fit_result *r) {
     hs_surface_destroy(r->surf);
-    free(r->beta); free(r->theta); free(r->P); free(r->frame_stats); free(r->frame_points);
+    free(r->beta); free(r->theta); free(r->P); free(r->frame_stats); free(r->frame_points); free(r->kp_wt);
     memset(r, 0, sizeof *r);
 }
 

@@ -5,6 +5,7 @@
  */
 #include "learn_problem.h"
 
+#include "ik.h"
 #include "skeleton.h"
 
 #include <math.h>
@@ -365,7 +366,7 @@ int hs__lp_keypoint_residuals(const hs__lp *lp, int f, const double *th, double 
     if (J_L) memset(J_L, 0, sizeof(double) * (size_t)nc * nc);
     if (!lp->kp || !lp->kp_present || !(lp->w_kp > 0)) return 0;
     const int8_t *present = lp->kp_present + (size_t)f * HS_NUM_JOINTS;
-    const double *k = lp->kp + (size_t)f * nc, *L = lp->cache[f].L, w = lp->w_kp;
+    const double *k = lp->kp + (size_t)f * nc, *L = lp->cache[f].L, *wt = lp->kp_wt ? lp->kp_wt + (size_t)f * HS_NUM_JOINTS : NULL;
     hs__fk fk;
     hs__fk_compute(lp->model, L, th, &fk);
     int used = 0;
@@ -374,6 +375,7 @@ int hs__lp_keypoint_residuals(const hs__lp *lp, int f, const double *th, double 
     for (int j = 0; j < HS_NUM_JOINTS; j++) {
         if (!present[j]) continue;
         used++;
+        const double w = wt ? lp->w_kp * sqrt(wt[j]) : lp->w_kp;
         for (int c = 0; c < 3; c++) r[3 * j + c] = w * (fk.g[3 * j + c] - k[3 * j + c]);
         if (!J_theta && !want_L) continue;
         hs__fk_joint_jacobians(lp->model, &fk, th, j, Jt, want_L ? JL : NULL);
@@ -397,16 +399,68 @@ int hs__lp_keypoint_residuals(const hs__lp *lp, int f, const double *th, double 
     return used;
 }
 
-double hs__lp_keypoint_rms(const hs__lp *lp, int *count) {
-    double sum = 0, r[3 * HS_NUM_JOINTS];
+/* Distances |g_j - k_j| of frame f's keypoints at the current unknowns
+ * into e (25; 0 for absent ones); returns how many are present. */
+static int keypoint_distances(const hs__lp *lp, int f, double *e) {
+    const int8_t *present = lp->kp_present + (size_t)f * HS_NUM_JOINTS;
+    const double *k = lp->kp + (size_t)f * 3 * HS_NUM_JOINTS;
+    hs__fk fk;
+    hs__fk_compute(lp->model, lp->cache[f].L, lp->theta + (size_t)f * lp->ndof, &fk);
+    int used = 0;
+    for (int j = 0; j < HS_NUM_JOINTS; j++) {
+        e[j] = 0;
+        if (!present[j]) continue;
+        double r[3];
+        hs__v3_sub(&fk.g[3 * j], &k[3 * j], r);
+        e[j] = hs__v3_norm(r);
+        used++;
+    }
+    return used;
+}
+
+static double keypoint_rms(const hs__lp *lp, int weighted, int *count) {
+    double sum = 0, wsum = 0, e[HS_NUM_JOINTS];
     int n = 0;
-    if (lp->w_kp > 0)
+    if (lp->w_kp > 0 && lp->kp && lp->kp_present)
         for (int f = 0; f < lp->F; f++) {
-            const int used = hs__lp_keypoint_residuals(lp, f, lp->theta + (size_t)f * lp->ndof, r, NULL, NULL, NULL);
-            if (!used) continue;
-            for (int q = 0; q < 3 * HS_NUM_JOINTS; q++) sum += r[q] * r[q];
-            n += used;
+            if (!keypoint_distances(lp, f, e)) continue;
+            for (int j = 0; j < HS_NUM_JOINTS; j++) {
+                if (!lp->kp_present[(size_t)f * HS_NUM_JOINTS + j]) continue;
+                const double w = weighted && lp->kp_wt ? lp->kp_wt[(size_t)f * HS_NUM_JOINTS + j] : 1.0;
+                sum += w * e[j] * e[j];
+                wsum += w;
+                n++;
+            }
         }
     if (count) *count = n;
-    return n ? sqrt(sum / n) / lp->w_kp : 0;
+    return wsum > 0 ? sqrt(sum / wsum) : 0;
+}
+
+double hs__lp_keypoint_rms(const hs__lp *lp, int *count) { return keypoint_rms(lp, 0, count); }
+double hs__lp_keypoint_rms_weighted(const hs__lp *lp, int *count) { return keypoint_rms(lp, 1, count); }
+
+hs_status hs__lp_update_keypoint_weights(hs__lp *lp) {
+    if (!(lp->kp_robust > 0) || !(lp->w_kp > 0) || !lp->kp || !lp->kp_present) return HS_OK;
+    const size_t nk = (size_t)lp->F * HS_NUM_JOINTS;
+    if (!lp->kp_wt && !(lp->kp_wt = hs__alloc(nk, sizeof(double), "keypoint weights"))) return HS_ERR_NO_MEMORY;
+    double *all = hs__alloc(nk, sizeof(double), "keypoint distances");
+    if (!all) return HS_ERR_NO_MEMORY;
+    size_t n = 0;
+    for (int f = 0; f < lp->F; f++) {
+        double *e = lp->kp_wt + (size_t)f * HS_NUM_JOINTS; /* the distances first, in place */
+        keypoint_distances(lp, f, e);
+        for (int j = 0; j < HS_NUM_JOINTS; j++)
+            if (lp->kp_present[(size_t)f * HS_NUM_JOINTS + j]) all[n++] = e[j];
+    }
+    const double c = hs__kp_robust_threshold(all, n, lp->kp_robust);
+    free(all);
+    for (size_t q = 0; q < nk; q++) lp->kp_wt[q] = hs__kp_robust_weight(lp->kp_wt[q], c);
+    return HS_OK;
+}
+
+int hs__lp_keypoint_outliers(const hs__lp *lp) {
+    int n = 0;
+    if (lp->kp_wt && lp->kp_present)
+        for (size_t q = 0; q < (size_t)lp->F * HS_NUM_JOINTS; q++) n += lp->kp_present[q] && lp->kp_wt[q] < 0.5;
+    return n;
 }

@@ -107,6 +107,12 @@ typedef struct hs__lp {
     const double *kp;
     const int8_t *kp_present;
     double w_kp;
+    /* > 0: a tracker's gross errors (a lost finger) are weighed down
+     * (ik.h, hs__kp_robust_threshold with this factor), the weights kp_wt
+     * (F * 25, owned; NULL: all 1) recomputed at each round of a stage that
+     * frees the poses. 0: least squares. */
+    double kp_robust;
+    double *kp_wt;
     const int32_t *edges; size_t n_edges; /* unique mesh edges (2 per edge), for weight smoothness */
 
     /* vertex joint lists: the joints a vertex's posed position depends on */
@@ -185,6 +191,14 @@ int hs__lp_keypoint_residuals(const hs__lp *lp, int f, const double *theta, doub
  * frames at the current unknowns (m; 0 when there are none or w_kp is 0),
  * and how many there are (count, may be NULL). */
 double hs__lp_keypoint_rms(const hs__lp *lp, int *count);
+/* The same, each keypoint weighed by kp_wt (the spread of those the robust
+ * weights trust; = hs__lp_keypoint_rms without them). */
+double hs__lp_keypoint_rms_weighted(const hs__lp *lp, int *count);
+/* Recomputes kp_wt from the distances at the current unknowns (nothing when
+ * kp_robust is 0). Returns HS_ERR_NO_MEMORY if kp_wt cannot be allocated. */
+hs_status hs__lp_update_keypoint_weights(hs__lp *lp);
+/* How many keypoints the robust weights discount (weight < 1/2). */
+int hs__lp_keypoint_outliers(const hs__lp *lp);
 
 /* Unique vertices of a raw stencil (raw entries sidx): fills map (raw) and
  * idx, returns the unique count. */

@@ -44,6 +44,8 @@ void hs__lp_free_state(hs__lp *lp) {
     free(lp->trim_weight);
     lp->trim_weight = NULL;
     free(lp->vj_count); free(lp->vj);
+    free(lp->kp_wt);
+    lp->kp_wt = NULL;
     lp->face = NULL; lp->ab = NULL; lp->V = lp->L = lp->W = lp->beta = lp->theta = NULL;
     lp->vj_count = lp->vj = NULL;
 }
@@ -242,6 +244,7 @@ hs_status hs__lp_stage(hs__lp *lp, unsigned free, int rounds, int iters, const c
     for (int r = 0; r < rounds; r++) {
         ctx.round = r;
         if (free & HS__FREE_CORR) hs__lp_reanchor(lp, run->threads);
+        if (lp->kp_robust > 0 && (free & HS__FREE_THETA)) HS_TRY(hs__lp_update_keypoint_weights(lp));
         hs__solve_report rep;
         HS_TRY(hs__lp_solve(lp, &cfg, &rep));
         cfg.initial_radius = rep.final_radius < 1e4 ? rep.final_radius : 1e4; /* the next round starts where this one ended */

@@ -115,6 +115,8 @@ static hs_status check_opt(const hs_synth_options *in, hs_synth_options *o) {
     if (o->full_points == 0) o->full_points = 20000;
     RANGE(o->full_points >= 100 && o->full_points <= 1000000, "%s: full_points is %d (must be 100..1000000)", fn,
           o->full_points);
+    RANGE(o->keypoint_outlier_percent >= 0 && o->keypoint_outlier_percent <= 100,
+          "%s: keypoint_outlier_percent is %d (must be 0..100)", fn, o->keypoint_outlier_percent);
     RANGE(o->left_fraction_percent >= 0 && o->left_fraction_percent <= 100,
           "%s: left_fraction_percent is %d (must be 0..100)", fn, o->left_fraction_percent);
     RANGE(o->first_subject >= 0 && o->first_subject <= 100000000 - o->subjects,
@@ -335,6 +337,20 @@ static hs_status write_frame(gen *g, const hs__synth_subject *s, int gi, int f, 
         F = g->flipped;
     }
     for (int i = 0; i < 3 * HS_NUM_JOINTS; i++) kpn[i] = kp[i] + o->keypoint_noise * hs__rng_normal(&r);
+    /* gross tracker errors, from their own stream: the same seed gives the
+     * same scans with and without them */
+    int8_t outlier[HS_NUM_JOINTS] = {0};
+    if (o->keypoint_outlier_percent > 0) {
+        hs__rng ro;
+        hs__rng_seed(&ro, o->seed, (uint64_t)gi, (uint64_t)f, 0x0a71e5);
+        for (int j = 0; j < HS_NUM_JOINTS; j++) {
+            double u = hs__rng_uniform(&ro), len = hs__rng_range(&ro, 0.03, 0.06), dir[3], l = 0;
+            for (int c = 0; c < 3; c++) dir[c] = hs__rng_normal(&ro), l += dir[c] * dir[c];
+            if (!(u * 100 < o->keypoint_outlier_percent) || !(l > 0)) continue;
+            outlier[j] = 1;
+            for (int c = 0; c < 3; c++) kpn[3 * j + c] += len * dir[c] / sqrt(l);
+        }
+    }
     double plane[4] = {0, 0, 1, 1};
     {
         double nx = hs__rng_range(&r, -0.25, 0.25), ny = hs__rng_range(&r, -0.25, 0.25);
@@ -405,6 +421,12 @@ static hs_status write_frame(gen *g, const hs__synth_subject *s, int gi, int f, 
     json_object_set_new(gt, "pose", pose);
     json_object_set_new(gt, "keypoints", jjoints(kp));
     json_object_set_new(gt, "keypoint_noise", json_real(o->keypoint_noise));
+    if (o->keypoint_outlier_percent > 0) {
+        json_t *lost = json_array();
+        for (int j = 0; j < HS_NUM_JOINTS; j++)
+            if (outlier[j]) json_array_append_new(lost, json_string(hs__joint_names[j]));
+        json_object_set_new(gt, "keypoint_outliers", lost);
+    }
     json_object_set_new(gt, "surface", json_string(true_name));
     json_object_set_new(gt, "neutral_surface", json_string("neutral_true.ply"));
     json_object_set_new(gt, "neutral_joints", jjoints(s->joints));
@@ -475,6 +497,7 @@ static hs_status write_recipe(gen *g, const char *folder) {
     json_object_set_new(r, "cy", json_real(o->cy));
     json_object_set_new(r, "depth_noise", json_real(o->depth_noise));
     json_object_set_new(r, "keypoint_noise", json_real(o->keypoint_noise));
+    json_object_set_new(r, "keypoint_outlier_percent", json_integer(o->keypoint_outlier_percent));
     json_object_set_new(r, "clean", json_boolean(o->clean));
     json_object_set_new(r, "full_visibility", json_boolean(o->full_visibility));
     json_object_set_new(r, "full_points", json_integer(o->full_points));

@@ -202,3 +202,33 @@ def test_fit_reweighs_noisy_keypoints(clean_scene, model_k3, tmp_path):
     summary = bpy.context.scene.handshape.last_fit_summary
     assert "keypoints" in summary and "weighed x0." in summary, summary
     print("\nfit: " + summary)
+
+
+def test_fit_distrusts_lost_keypoints(clean_scene, model_k3, tmp_path):
+    """A tracker that loses fingers (synthetic gross keypoint errors): the
+    keypoints the fit weighs down (binding) are ones the generator moved, and
+    the fit operator's summary counts them."""
+    lost = str(tmp_path / "lost")
+    binding.synth_dataset(lost, subjects=1, frames_per_subject=2, seed=7, keypoint_outlier_percent=30)
+    frames = [os.path.join(lost, "subject_000", "frame_%02d.json" % f) for f in range(2)]
+    names = list(binding.joint_names())
+    moved_w, kept_w, distrusted, wrong = [], [], 0, 0
+    with binding.Model.load(model_k3) as m, binding.Fit.run(m, frames, max_points=300) as fit:
+        for f, path in enumerate(frames):
+            with open(path) as fh:
+                moved = set(json.load(fh)["ground_truth"]["keypoint_outliers"])
+            w, n = fit.keypoint_weights(f)
+            assert w.shape == (25,) and ((w > 0) & (w <= 1)).all(), w
+            assert n == int((w < 0.5).sum())
+            distrusted += n
+            moved_w += [w[j] for j in range(25) if names[j] in moved]
+            kept_w += [w[j] for j in range(25) if names[j] not in moved]
+            wrong += sum(1 for j in range(25) if w[j] < 0.5 and names[j] not in moved)
+    assert wrong <= 1, "%d of %d distrusted keypoints were not moved" % (wrong, distrusted)
+    assert moved_w and sum(moved_w) / len(moved_w) < 0.9, moved_w
+    assert sum(kept_w) / len(kept_w) > 0.98, kept_w
+    _fit_subject(lost, model_k3, "subject_000", max_points=300)
+    summary = bpy.context.scene.handshape.last_fit_summary
+    if distrusted:
+        assert "distrusted" in summary, summary
+    print("\nfit: %s (moved keypoints' mean weight %.2f)" % (summary, sum(moved_w) / len(moved_w)))

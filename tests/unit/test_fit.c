@@ -38,6 +38,18 @@ static void make_data_kp(const char *name, int left, double keypoint_noise) {
 
 static void make_data(const char *name, int left) { make_data_kp(name, left, 0); }
 
+/* the same subject and scans as make_data_kp(name, 0, 0), with outlier_percent
+ * of the keypoints given gross errors */
+static void make_data_outliers(const char *name, int outlier_percent) {
+    char dir[512];
+    snprintf(dir, sizeof dir, "%s/%s", root, name);
+    hs_synth_options o = tu_synth_options(1, 2);
+    o.seed = 11;
+    o.first_subject = 2000;
+    o.keypoint_outlier_percent = outlier_percent;
+    CHECK_OK(hs_synth_dataset(dir, &o, NULL, NULL));
+}
+
 static void frame_path(char *out, size_t cap, const char *name, int f) {
     snprintf(out, cap, "%s/%s/subject_2000/frame_%02d.json", root, name, f);
 }
@@ -238,7 +250,10 @@ static void test_small_solver_matches_ceres(void) {
                 lp.w_kp > 0 ? " + keypoints" : "", rc.initial_cost, rc.final_cost, rs.final_cost);
         CHECKF(fabs(rs.initial_cost - rc.initial_cost) <= 1e-9 * rc.initial_cost, "initial costs %.12g vs %.12g",
                rs.initial_cost, rc.initial_cost);
-        CHECK(rc.final_cost < (c ? 0.99 : 0.9) * rc.initial_cost); /* the second stage starts near the optimum */
+        /* the solve makes progress (the second stage starts near the
+         * optimum); from the robust IK start the pose stage with keypoints
+         * lowers the cost by 9.7 % (10.8 % from least-squares IK) */
+        CHECK(rc.final_cost < (c ? 0.99 : 0.93) * rc.initial_cost);
         CHECKF(fabs(rs.final_cost - rc.final_cost) <= 1e-3 * rc.final_cost, "small solver %.8g vs Ceres %.8g",
                rs.final_cost, rc.final_cost);
         if (c == 1) CHECK(lp.beta[0] == 1.0 && (lp.beta[1] != 0 || lp.beta[2] != 0));
@@ -397,6 +412,72 @@ static void test_fit_keypoint_noise(void) {
     hs_model_destroy(m);
 }
 
+/* A tracker's gross errors (synth keypoint_outlier_percent): the fit
+ * distrusts keypoints, and those it distrusts are the ones the generator
+ * moved (its sidecars list them). */
+static void test_fit_keypoint_outliers(void) {
+    hs_model *m = NULL;
+    CHECK_OK(hs_model_create_template(&m));
+    make_data_outliers("kp_outliers", 20);
+    char p[2][600];
+    frame_path(p[0], sizeof p[0], "kp_outliers", 0);
+    frame_path(p[1], sizeof p[1], "kp_outliers", 1);
+    const char *frames[2] = {p[0], p[1]};
+    hs_fit *fit = NULL;
+    CHECK_OK(hs_fit_frames(m, frames, 2, NULL, NULL, NULL, &fit));
+    int distrusted = 0, right = 0, moved = 0;
+    double w_moved = 0, w_kept = 0; /* sums of the weights */
+    for (int f = 0; fit && f < 2; f++) {
+        double w[HS_NUM_JOINTS];
+        int n = -1;
+        CHECK_OK(hs_fit_get_keypoint_weights(fit, f, w, HS_NUM_JOINTS, &n));
+        size_t len;
+        char *txt = (char *)tu_read_file(p[f], &len);
+        const char *list = txt ? strstr(txt, "\"keypoint_outliers\"") : NULL, *end = list ? strchr(list, ']') : NULL;
+        CHECK(list && end);
+        if (!list || !end) { free(txt); continue; }
+        int counted = 0;
+        for (int j = 0; j < HS_NUM_JOINTS; j++) {
+            CHECKF(w[j] > 0 && w[j] <= 1, "frame %d joint %d: weight %g", f, j, w[j]);
+            char q[80];
+            snprintf(q, sizeof q, "\"%s\"", hs_joint_name(j));
+            const char *hit = strstr(list, q);
+            const int is_moved = hit && hit < end;
+            moved += is_moved;
+            if (is_moved) w_moved += w[j]; else w_kept += w[j];
+            if (w[j] < 0.5) { counted++; right += is_moved; }
+        }
+        CHECKF(n == counted, "frame %d: %d distrusted, %d weights below 1/2", f, n, counted);
+        distrusted += counted;
+        free(txt);
+    }
+    w_moved /= moved > 0 ? moved : 1;
+    w_kept /= 2 * HS_NUM_JOINTS - moved;
+    fprintf(stderr, "  %d keypoints moved 30-60 mm, mean weight %.2f (the others' %.3f); the fit distrusted %d, %d of "
+            "them moved ones\n", moved, w_moved, w_kept, distrusted, right);
+    /* measured: 9 moved, mean weight 0.83, the others' 1.000; 1 distrusted,
+     * a moved one (least squares: all weights 1) */
+    CHECKF(moved >= 4, "%d keypoints moved", moved);
+    CHECKF(w_moved < 0.9, "the moved keypoints' mean weight %.3f", w_moved);
+    CHECKF(w_kept > 0.98, "the other keypoints' mean weight %.3f", w_kept);
+    CHECKF(distrusted >= 1 && right >= distrusted - 1, "%d of %d distrusted keypoints were moved", right, distrusted);
+    /* the report names them */
+    char rep[600];
+    snprintf(rep, sizeof rep, "%s/kp_outliers_fit.json", root);
+    if (fit) CHECK_OK(hs_fit_write_report(fit, m, rep));
+    size_t len;
+    char *txt = (char *)tu_read_file(rep, &len);
+    CHECK(txt && strstr(txt, "\"keypoints_distrusted\"") && strstr(txt, "\"distrusted\""));
+    free(txt);
+    double w[HS_NUM_JOINTS];
+    CHECK_ERR(hs_fit_get_keypoint_weights(NULL, 0, w, HS_NUM_JOINTS, NULL), HS_ERR_INVALID_ARGUMENT);
+    CHECK_ERR(hs_fit_get_keypoint_weights(fit, 2, w, HS_NUM_JOINTS, NULL), HS_ERR_OUT_OF_RANGE);
+    CHECK_ERR(hs_fit_get_keypoint_weights(fit, 0, NULL, HS_NUM_JOINTS, NULL), HS_ERR_INVALID_ARGUMENT);
+    CHECK_ERR(hs_fit_get_keypoint_weights(fit, 0, w, HS_NUM_JOINTS - 1, NULL), HS_ERR_BUFFER_TOO_SMALL);
+    hs_fit_destroy(fit);
+    hs_model_destroy(m);
+}
+
 static void test_fit_bad_inputs(void) {
     hs_model *m = NULL;
     CHECK_OK(hs_model_create_template(&m));
@@ -474,6 +555,7 @@ int main(void) {
     RUN(test_fit_right_and_left);
     RUN(test_fit_bad_inputs);
     RUN(test_fit_keypoint_noise);
+    RUN(test_fit_keypoint_outliers);
     RUN(test_small_solver_matches_ceres);
     RUN(test_keypoints_pull_free_joints);
     tu_rm_rf(root);

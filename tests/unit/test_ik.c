@@ -40,7 +40,12 @@ static void test_rotvec_roundtrip(void) {
     }
 }
 
-static void run_ik_trials_sigma(double noise, int use_template, double *mean_kp_mm, double *mean_angle_deg) {
+/* IK trials on random natural poses with keypoint noise (sigma per axis);
+ * `outliers` keypoints per trial (never the wrist) are moved 50 mm in a
+ * random direction, as by a tracker that loses a finger. Errors are
+ * against the true pose and keypoints. */
+static void run_ik_trials_outliers(double noise, int outliers, int use_template, double *mean_kp_mm,
+                                   double *mean_angle_deg) {
     const int noisy = noise > 0;
     hs_model *m = NULL;
     if (use_template) CHECK_OK(hs_model_create_template(&m));
@@ -59,6 +64,11 @@ static void run_ik_trials_sigma(double noise, int use_template, double *mean_kp_
         for (int j = 0; j < 25; j++) present[j] = 1;
         if (noisy)
             for (int i = 0; i < 75; i++) kp[i] += noise * gauss(&rng);
+        for (int o = 0; o < outliers; o++) {
+            const int j = 1 + (int)(tu_uniform(&rng) * 24) % 24;
+            double dir[3] = {gauss(&rng), gauss(&rng), gauss(&rng)}, l = hs__v3_norm(dir);
+            for (int c = 0; c < 3; c++) kp[3 * j + c] += 0.050 * dir[c] / l;
+        }
         CHECK_OK(hs_model_fit_keypoints(m, beta, 1, kp, 75, present, 25, noisy ? noise : 1e-4, est, m->ndof, &rms));
         double g[75];
         CHECK_OK(hs_model_pose(m, beta, 1, est, m->ndof, V, nv3, g, 75));
@@ -82,6 +92,10 @@ static void run_ik_trials_sigma(double noise, int use_template, double *mean_kp_
     *mean_angle_deg = ang_sum / n_ang * 180 / 3.14159265358979;
     free(V);
     hs_model_destroy(m);
+}
+
+static void run_ik_trials_sigma(double noise, int use_template, double *mean_kp_mm, double *mean_angle_deg) {
+    run_ik_trials_outliers(noise, 0, use_template, mean_kp_mm, mean_angle_deg);
 }
 
 static void run_ik_trials(int noisy, int use_template, double *mean_kp_mm, double *mean_angle_deg) {
@@ -125,6 +139,21 @@ static void test_ik_noisy(void) {
     CHECKF(first < 0.6 * prev, "2.5 mm noise %.2f deg vs 10 mm %.2f deg", first, prev);
 }
 
+/* A tracker's gross errors: 3 of the 25 keypoints 50 mm off. The robust
+ * reweighing (ik.c, IK_ROBUST) keeps the joint angles near those of the
+ * noisy keypoints alone; least squares let the outliers bend the fingers. */
+static void test_ik_outliers(void) {
+    double kp0, ang0, kp3, ang3;
+    run_ik_trials_outliers(0.010, 0, 1, &kp0, &ang0);
+    run_ik_trials_outliers(0.010, 3, 1, &kp3, &ang3);
+    fprintf(stderr, "  template, 10 mm noise: mean |joint angle error| %.2f deg; with 3 keypoints 50 mm off: %.2f deg, "
+            "keypoints %.2f -> %.2f mm from the true ones\n", ang0, ang3, kp0, kp3);
+    /* measured +0.49 deg / +1.50 mm; least squares (IK_ROBUST 0) gave
+     * +1.37 deg / +2.69 mm */
+    CHECKF(ang3 <= ang0 + 1.0, "outliers: %.2f deg against %.2f deg without", ang3, ang0);
+    CHECKF(kp3 <= kp0 + 2.0, "outliers: %.2f mm against %.2f mm without", kp3, kp0);
+}
+
 static void test_ik_arguments(void) {
     hs_model *m = NULL;
     CHECK_OK(tm_make_synthetic(1, 22, &m));
@@ -154,6 +183,7 @@ int main(void) {
     RUN(test_rotvec_roundtrip);
     RUN(test_ik_exact);
     RUN(test_ik_noisy);
+    RUN(test_ik_outliers);
     RUN(test_ik_arguments);
     return test_summary();
 }

@@ -198,6 +198,11 @@ static void test_bad_options(void) {
     CHECK_ERR(hs_synth_dataset(tmpdir("bad"), &o, NULL, NULL), HS_ERR_OUT_OF_RANGE);
     o = tu_synth_options(1, 1); o.left_fraction_percent = 101;
     CHECK_ERR(hs_synth_dataset(tmpdir("bad"), &o, NULL, NULL), HS_ERR_OUT_OF_RANGE);
+    o = tu_synth_options(1, 1); o.keypoint_outlier_percent = 101;
+    CHECK_ERR(hs_synth_dataset(tmpdir("bad"), &o, NULL, NULL), HS_ERR_OUT_OF_RANGE);
+    CHECK(strstr(hs_last_error(), "keypoint_outlier_percent") != NULL);
+    o = tu_synth_options(1, 1); o.keypoint_outlier_percent = -1;
+    CHECK_ERR(hs_synth_dataset(tmpdir("bad"), &o, NULL, NULL), HS_ERR_OUT_OF_RANGE);
     o = tu_synth_options(1, 1); o.size = 4;
     CHECK_ERR(hs_synth_dataset(tmpdir("bad"), &o, NULL, NULL), HS_ERR_INVALID_ARGUMENT);
     o = tu_synth_options(1, 1);
@@ -452,6 +457,49 @@ static void test_keypoints(void) {
     hs_model_destroy(m);
 }
 
+/* Gross keypoint errors: the listed joints (ground_truth.keypoint_outliers)
+ * are 30-60 mm off beyond the noise, the others within it; the scans are
+ * those of the same seed without outliers. */
+static void test_keypoint_outliers(void) {
+    hs_synth_options o = tu_synth_options(2, 3);
+    o.keypoint_noise = 0.002;
+    CHECK_OK(hs_synth_dataset(tmpdir("kpo0"), &o, NULL, NULL));
+    o.keypoint_outlier_percent = 20;
+    CHECK_OK(hs_synth_dataset(tmpdir("kpo20"), &o, NULL, NULL));
+    int listed = 0, total = 0;
+    for (int si = 0; si < 2; si++)
+        for (int fi = 0; fi < 3; fi++) {
+            char a[600], b[600];
+            snprintf(a, sizeof a, "%s/subject_%03d/frame_%02d.png", tmpdir("kpo0"), si, fi);
+            snprintf(b, sizeof b, "%s/subject_%03d/frame_%02d.png", tmpdir("kpo20"), si, fi);
+            CHECKF(same_file(a, b), "%s: the depth image changed with the outliers", b);
+            snprintf(b, sizeof b, "%s/subject_%03d/frame_%02d.json", tmpdir("kpo20"), si, fi);
+            json_t *root = load_json(b);
+            CHECKF(root != NULL, "%s", b);
+            if (!root) continue;
+            json_t *gt = json_object_get(root, "ground_truth"), *lost = json_object_get(gt, "keypoint_outliers");
+            CHECKF(json_is_array(lost), "%s: no ground_truth.keypoint_outliers", b);
+            double exact[75], noisy[75];
+            get_joints(json_object_get(gt, "keypoints"), exact);
+            get_joints(json_object_get(json_object_get(root, "init"), "keypoints"), noisy);
+            for (int j = 0; j < HS_NUM_JOINTS; j++) {
+                int is_listed = 0;
+                for (size_t q = 0; q < json_array_size(lost); q++)
+                    is_listed |= !strcmp(json_string_value(json_array_get(lost, q)), hs_joint_name(j));
+                double r[3];
+                hs__v3_sub(&noisy[3 * j], &exact[3 * j], r);
+                const double e = hs__v3_norm(r);
+                if (is_listed) CHECKF(e > 0.020 && e < 0.075, "%s: %s %.1f mm off", b, hs_joint_name(j), 1e3 * e);
+                else CHECKF(e < 0.015, "%s: %s %.1f mm off, not listed", b, hs_joint_name(j), 1e3 * e);
+                listed += is_listed;
+                total++;
+            }
+            json_decref(root);
+        }
+    fprintf(stderr, "  %d of %d keypoints moved (20 %% asked)\n", listed, total);
+    CHECKF(listed >= 15 && listed <= 45, "%d of %d keypoints moved", listed, total);
+}
+
 typedef struct cancel_state { int calls, stop_at; } cancel_state;
 static int cancel_cb(void *user, const hs_progress *p) {
     cancel_state *c = user;
@@ -501,6 +549,7 @@ int main(void) {
     RUN(test_full_visibility);
     RUN(test_population);
     RUN(test_keypoints);
+    RUN(test_keypoint_outliers);
     RUN(test_cancel);
     tu_rm_rf(g_root);
     return test_summary();
