@@ -552,6 +552,10 @@ def build_fit(fit, model, scan_objs, model_path="", heat_max_mm=5.0, density=3):
         hobj[PROP_SCAN] = sobj.get(PROP_SCAN, "")
         err = fit.frame_error(fi)
         hobj["handshape_residual_mm"] = [err["mean"] * 1e3, err["median"] * 1e3, err["p95"] * 1e3]
+        # the keypoints the fit weighed down as a tracker's gross errors
+        kw, _ = fit.keypoint_weights(fi)
+        names = binding.joint_names()
+        hobj["handshape_keypoints_distrusted"] = ", ".join(names[j] for j in range(len(kw)) if 0 < kw[j] < 0.5)
         add_subdivision(hobj)
         if sobj.parent is not None:
             hobj.parent = sobj.parent

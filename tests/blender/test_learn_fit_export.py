@@ -227,8 +227,14 @@ def test_fit_distrusts_lost_keypoints(clean_scene, model_k3, tmp_path):
     assert wrong <= 1, "%d of %d distrusted keypoints were not moved" % (wrong, distrusted)
     assert moved_w and sum(moved_w) / len(moved_w) < 0.9, moved_w
     assert sum(kept_w) / len(kept_w) > 0.98, kept_w
-    _fit_subject(lost, model_k3, "subject_000", max_points=300)
+    scans = _fit_subject(lost, model_k3, "subject_000", max_points=300)
     summary = bpy.context.scene.handshape.last_fit_summary
     if distrusted:
         assert "distrusted" in summary, summary
+    # each fitted hand names its frame's distrusted keypoints (custom property)
+    hands = [o for o in bpy.data.collections["subject_000"].objects
+             if o.get(scene_build.PROP_KIND) == "fit_hand"]
+    assert len(hands) == len(scans), hands
+    listed = [n for h in hands for n in h["handshape_keypoints_distrusted"].split(", ") if n]
+    assert len(listed) == distrusted and all(n in names for n in listed), listed
     print("\nfit: %s (moved keypoints' mean weight %.2f)" % (summary, sum(moved_w) / len(moved_w)))
