@@ -366,7 +366,8 @@ int hs__lp_keypoint_residuals(const hs__lp *lp, int f, const double *th, double 
     if (J_L) memset(J_L, 0, sizeof(double) * (size_t)nc * nc);
     if (!lp->kp || !lp->kp_present || !(lp->w_kp > 0)) return 0;
     const int8_t *present = lp->kp_present + (size_t)f * HS_NUM_JOINTS;
-    const double *k = lp->kp + (size_t)f * nc, *L = lp->cache[f].L, *wt = lp->kp_wt ? lp->kp_wt + (size_t)f * HS_NUM_JOINTS : NULL;
+    const double *k = lp->kp + (size_t)f * nc, *L = lp->cache[f].L;
+    const double *wt = lp->kp_wt ? lp->kp_wt + (size_t)f * HS_NUM_JOINTS : NULL; /* robust weights */
     hs__fk fk;
     hs__fk_compute(lp->model, L, th, &fk);
     int used = 0;
