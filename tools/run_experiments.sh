@@ -7,7 +7,7 @@
 # HS_EXP_KS ("1 2 4 6 8 10": the error-vs-K sweep), HS_EXP_K (4: the K of
 # the frames and noise runs), HS_EXP_TEST_SUBJECTS (4: held-out subjects, from
 # 1000). Subjects and poses for testing are kept apart from those for learning. About 11 minutes on 2 cores
-# with the defaults (28 at the standard size); the issue's standard problem is HS_EXP_SUBJECTS=20
+# with the defaults (30 at the standard size); the issue's standard problem is HS_EXP_SUBJECTS=20
 # HS_EXP_FRAMES=5 HS_EXP_POINTS=1000 HS_EXP_KS=6 HS_EXP_K=6.
 set -euo pipefail
 here="$(cd "$(dirname "$0")/.." && pwd)"
