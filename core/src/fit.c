@@ -3,6 +3,7 @@
  * public hs_fit_* API over hs__fit_frames (learn.c), and the fit report.
  */
 #include "evaluate.h"
+#include "ik.h"
 #include "learn.h"
 #include "skeleton.h"
 
@@ -135,6 +136,12 @@ hs_status hs_fit_get_keypoint_error(const hs_fit *f, double *rms, int *num_keypo
     return HS_OK;
 }
 
+static int count_distrusted(const double *w, size_t n) {
+    int c = 0;
+    for (size_t q = 0; q < n; q++) c += hs__kp_distrusted(w[q]);
+    return c;
+}
+
 hs_status hs_fit_get_keypoint_weights(const hs_fit *f, int frame, double *weights, size_t count, int *distrusted) {
     const char *fn = "hs_fit_get_keypoint_weights";
     HS_TRY(check_fit(f, fn));
@@ -143,10 +150,7 @@ hs_status hs_fit_get_keypoint_weights(const hs_fit *f, int frame, double *weight
     HS_TRY(hs__check_count(count, HS_NUM_JOINTS, fn, "weights"));
     const double *w = f->res.kp_wt + (size_t)frame * HS_NUM_JOINTS;
     memcpy(weights, w, sizeof(double) * HS_NUM_JOINTS);
-    if (distrusted) {
-        *distrusted = 0;
-        for (int j = 0; j < HS_NUM_JOINTS; j++) *distrusted += w[j] > 0 && w[j] < 0.5;
-    }
+    if (distrusted) *distrusted = count_distrusted(w, HS_NUM_JOINTS);
     hs__clear_error();
     return HS_OK;
 }
@@ -205,7 +209,8 @@ hs_status hs_fit_write_report(const hs_fit *f, const hs_model *model, const char
     json_object_set_new(kp, "count", json_integer(f->res.kp_count));
     json_object_set_new(kp, "rms_mm", json_real(1e3 * f->res.kp_rms));
     json_object_set_new(kp, "weight_factor", json_real(f->res.kp_factor));
-    json_object_set_new(kp, "distrusted", json_integer(f->res.kp_distrusted));
+    const int distrusted = count_distrusted(f->res.kp_wt, (size_t)f->F * HS_NUM_JOINTS);
+    json_object_set_new(kp, "distrusted", json_integer(distrusted));
     json_object_set_new(root, "keypoints", kp);
     json_t *frames = json_array();
     for (int i = 0; i < f->F; i++) {
@@ -220,8 +225,8 @@ hs_status hs_fit_write_report(const hs_fit *f, const hs_model *model, const char
         json_object_set_new(fr, "residual", r);
         json_t *lost = json_array();
         for (int j = 0; j < HS_NUM_JOINTS; j++) {
-            const double w = f->res.kp_wt[(size_t)i * HS_NUM_JOINTS + j];
-            if (w > 0 && w < 0.5) json_array_append_new(lost, json_string(hs__joint_names[j]));
+            if (hs__kp_distrusted(f->res.kp_wt[(size_t)i * HS_NUM_JOINTS + j]))
+                json_array_append_new(lost, json_string(hs__joint_names[j]));
         }
         json_object_set_new(fr, "keypoints_distrusted", lost);
         json_object_set_new(fr, "theta", jarray(f->res.theta + (size_t)i * f->ndof, (size_t)f->ndof));

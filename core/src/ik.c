@@ -227,21 +227,27 @@ double hs__kp_robust_threshold(double *dist, size_t n, double factor) {
     return fmax(HS__KP_ROBUST_FLOOR, factor * dist[n / 2]);
 }
 
+/* Distances |g_j(theta) - k_j| of all 25 joints from their keypoints. */
+static void joint_distances(const hs_model *m, const double *L, const double *kp, const double *theta, double *e) {
+    hs__fk fk;
+    hs__fk_compute(m, L, theta, &fk);
+    for (int j = 0; j < HS_NUM_JOINTS; j++) {
+        double r[3];
+        hs__v3_sub(&fk.g[3 * j], &kp[3 * j], r);
+        e[j] = hs__v3_norm(r);
+    }
+}
+
 /* The robust weights at theta into wt (25); 0 when none is below 1 (all
  * keypoints within the threshold: nothing to reweigh). */
 static int robust_weights(const hs_model *m, const double *L, const double *kp, const int32_t *present,
                           const double *theta, double *wt) {
     if (!(IK_ROBUST > 0)) return 0;
-    hs__fk fk;
-    hs__fk_compute(m, L, theta, &fk);
     double e[HS_NUM_JOINTS], sorted[HS_NUM_JOINTS];
+    joint_distances(m, L, kp, theta, e);
     size_t n = 0;
-    for (int j = 0; j < HS_NUM_JOINTS; j++) {
-        double r[3];
-        hs__v3_sub(&fk.g[3 * j], &kp[3 * j], r);
-        e[j] = hs__v3_norm(r);
+    for (int j = 0; j < HS_NUM_JOINTS; j++)
         if (present[j]) sorted[n++] = e[j];
-    }
     const double c = hs__kp_robust_threshold(sorted, n, IK_ROBUST);
     int any = 0;
     for (int j = 0; j < HS_NUM_JOINTS; j++) {
@@ -291,17 +297,13 @@ hs_status hs__ik_solve(const hs_model *m, const double *L, const double *kp, con
         if (!robust_weights(m, L, kp, present, theta, wt)) break;
         it += ik_lm(m, L, kp, present, wt, sigma, theta);
     }
-    hs__fk fk;
-    hs__fk_compute(m, L, theta, &fk);
-    double sum = 0, mx = 0;
+    double e[HS_NUM_JOINTS], sum = 0, mx = 0;
+    joint_distances(m, L, kp, theta, e);
     int np = 0;
     for (int j = 0; j < HS_NUM_JOINTS; j++) {
         if (!present[j]) continue;
-        double r[3];
-        hs__v3_sub(&fk.g[3 * j], &kp[3 * j], r);
-        double e = hs__v3_norm(r);
-        sum += e * e;
-        mx = fmax(mx, e);
+        sum += e[j] * e[j];
+        mx = fmax(mx, e[j]);
         np++;
     }
     if (res) {

@@ -43,6 +43,10 @@ double hs__ik_default_sigma(const hs_model *m);
 #define HS__KP_ROBUST_FLOOR 0.005
 double hs__kp_robust_threshold(double *dist, size_t n, double factor);
 static inline double hs__kp_robust_weight(double e, double c) { return e > c ? (c / e) * (c / e) : 1.0; }
+/* A keypoint the weights distrust: weighed below 1/2 (0 is an absent one,
+ * in the fit's per-keypoint weights). One definition for the API's counts
+ * and the fit report (handshape.h documents the 1/2 for clients). */
+static inline int hs__kp_distrusted(double w) { return w > 0 && w < 0.5; }
 
 /* keypoints: 75 doubles (joint order), present: 25 flags; L: the rest joint
  * locations of the subject (L(beta)); sigma: the keypoints' noise (metres,

@@ -728,8 +728,7 @@ hs_status hs__fit_frames(const hs_model *model, const hs__frames *d, hs__run *ru
         res->kp_factor = kp_factor;
         res->kp_rms = hs__lp_keypoint_rms(&lp, &res->kp_count);
         /* the weights at the fitted poses: what the fit trusted in the end */
-        if (st == HS_OK) st = hs__lp_update_keypoint_weights(&lp);
-        res->kp_distrusted = hs__lp_keypoint_distrusted(&lp);
+        st = hs__lp_update_keypoint_weights(&lp);
         res->kp_wt = hs__alloc((size_t)d->F * HS_NUM_JOINTS, sizeof(double), "keypoint weights");
         if (res->kp_wt)
             for (size_t q = 0; q < (size_t)d->F * HS_NUM_JOINTS; q++)

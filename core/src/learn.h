@@ -36,7 +36,6 @@ typedef struct hs__fit_result {
     int kp_count;             /* keypoints present in all frames */
     double kp_factor;         /* what their weight was scaled by for their measured noise (1: kept) */
     double *kp_wt;            /* F*25: each keypoint's robust weight at the end (lp.kp_wt; 0: absent) */
-    int kp_distrusted;        /* keypoints with a weight below 1/2 */
 } hs__fit_result;
 
 /* Fit a model (bases fixed) to frames: beta per subject, theta per frame.

@@ -458,10 +458,3 @@ hs_status hs__lp_update_keypoint_weights(hs__lp *lp) {
     for (size_t q = 0; q < nk; q++) lp->kp_wt[q] = hs__kp_robust_weight(lp->kp_wt[q], c);
     return HS_OK;
 }
-
-int hs__lp_keypoint_distrusted(const hs__lp *lp) {
-    int n = 0;
-    if (lp->kp_wt && lp->kp_present)
-        for (size_t q = 0; q < (size_t)lp->F * HS_NUM_JOINTS; q++) n += lp->kp_present[q] && lp->kp_wt[q] < 0.5;
-    return n;
-}

@@ -197,8 +197,6 @@ double hs__lp_keypoint_rms_weighted(const hs__lp *lp, int *count);
 /* Recomputes kp_wt from the distances at the current unknowns (nothing when
  * kp_robust is 0). Returns HS_ERR_NO_MEMORY if kp_wt cannot be allocated. */
 hs_status hs__lp_update_keypoint_weights(hs__lp *lp);
-/* How many keypoints the robust weights discount (weight < 1/2). */
-int hs__lp_keypoint_distrusted(const hs__lp *lp);
 
 /* Unique vertices of a raw stencil (raw entries sidx): fills map (raw) and
  * idx, returns the unique count. */
