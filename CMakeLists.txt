@@ -118,6 +118,15 @@ if(HS_BUILD_TESTS)
     # ~35 s under ASan)
     set_tests_properties(${name} PROPERTIES TIMEOUT 900)
   endforeach()
+  # The CLI names a bad option and its value (and writes nothing)
+  foreach(bad "101;must be 0..100 \\(percent\\), got 101" "abc;expects an integer, got 'abc'")
+    list(GET bad 0 value)
+    list(GET bad 1 message)
+    add_test(NAME cli_synth_keypoint_outliers_${value}
+             COMMAND handshape_cli synth ${CMAKE_BINARY_DIR}/cli_bad_synth --keypoint-outliers ${value})
+    set_tests_properties(cli_synth_keypoint_outliers_${value} PROPERTIES
+                         PASS_REGULAR_EXPRESSION "--keypoint-outliers ${message}")
+  endforeach()
   # The public ABI: only hs_* symbols are exported from libhandshape.so.
   add_test(NAME exported_symbols
            COMMAND ${CMAKE_SOURCE_DIR}/tests/check_exports.sh $<TARGET_FILE:handshape>)

@@ -110,6 +110,11 @@ int cli_synth(int argc, char **argv) {
             if (kpn < 0) { fprintf(stderr, "handshape synth: --keypoint-noise must be >= 0, got %g\n", kpn); return 2; }
         } else if (!strcmp(a, "--keypoint-outliers") && has) {
             if (!parse_int(argv[++i], a, &o.keypoint_outlier_percent)) return 2;
+            if (o.keypoint_outlier_percent < 0 || o.keypoint_outlier_percent > 100) {
+                fprintf(stderr, "handshape synth: --keypoint-outliers must be 0..100 (percent), got %d\n",
+                        o.keypoint_outlier_percent);
+                return 2;
+            }
         } else if (!strcmp(a, "--first-subject") && has) {
             if (!parse_int(argv[++i], a, &o.first_subject)) return 2;
         } else if (!strcmp(a, "--left") && has) {
