@@ -710,7 +710,10 @@ static void search_setup(const hs__depth_frame *f, const hs__pp_params *p, const
                 nk++;
             }
         for (int k = 0; k < 3; k++) c[k] /= nk;
-        double a = fmax((kzmin - p->band) / scale, 0), b = fmin((kzmax + p->band) / scale, 65535);
+        /* both clamped to the 16-bit range before the conversion: with a tiny
+         * depth_scale the quotients exceed any unsigned (fuzz_scan_json_png,
+         * corpus regress_keypoint_depth_overflow) */
+        double a = fmin(fmax((kzmin - p->band) / scale, 0), 65536), b = fmin((kzmax + p->band) / scale, 65535);
         klo = (unsigned)ceil(a);
         khi = b < 0 ? 0 : (unsigned)floor(b);
     }
