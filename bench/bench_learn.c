@@ -40,6 +40,7 @@ static int exists(const char *p) {
 
 static double g_noise = 0, g_kp_noise = 0; /* --noise, --keypoint-noise of the synthesized data (0: defaults) */
 static int g_kp_outliers = 0;                /* --keypoint-outliers: percent of gross keypoint errors */
+static int g_per_frame = 0;                  /* --per-frame: a FRAME line per fitted test frame */
 
 static void synth(const char *dir, int subjects, int frames, int first, int clean, int full, int no_forearm) {
     if (exists(dir)) return;
@@ -116,12 +117,28 @@ static void evaluate_into(const hs_model *model, const hs_dataset *test, int s0,
                                   n1 - n0, pe + npe);
             npe += n1 - n0;
             hs__cloud gt;
+            size_t nte0 = nte;
             if (hs__true_surface_points(hs_dataset_frame_path(test, s, f), &gt) == HS_OK) {
                 te = realloc(te, sizeof(double) * (nte + gt.n));
                 hs__surface_distances(surf, res.P + (size_t)f * 3 * model->nv, 3 * (size_t)model->nv, gt.xyz, gt.n,
                                       te + nte);
                 nte += gt.n;
                 hs__cloud_free(&gt);
+            }
+            if (g_per_frame) { /* which frames carry the mean: a wrong basin shows as a high scan residual */
+                double sm, smd, sp, tm = 0, tmd = 0, tp = 0;
+                size_t ns = n1 - n0;
+                double *tmp = malloc(sizeof(double) * (ns + (nte - nte0) + 1));
+                memcpy(tmp, pe + npe - ns, sizeof(double) * ns);
+                hs__stats(tmp, ns, &sm, &smd, &sp);
+                if (nte > nte0) {
+                    memcpy(tmp, te + nte0, sizeof(double) * (nte - nte0));
+                    hs__stats(tmp, nte - nte0, &tm, &tmd, &tp);
+                }
+                free(tmp);
+                printf("FRAME %s scan_mean=%.4f scan_median=%.4f posed_mean=%.4f restarted=%d\n",
+                       hs_dataset_frame_path(test, s, f), 1e3 * sm, 1e3 * smd, 1e3 * tm,
+                       res.restarted ? res.restarted[f] : 0);
             }
         }
         /* the personalized shape alone, pose aside: the true neutral surface
@@ -344,6 +361,7 @@ int main(int argc, char **argv) {
         else if (!strcmp(argv[i], "--fit-iterations") && i + 1 < argc) g_fit_iters = atoi(argv[++i]);
         else if (!strcmp(argv[i], "--smoothness") && i + 1 < argc) smooth = atof(argv[++i]);
         else if (!strcmp(argv[i], "--models") && i + 1 < argc) models_dir = argv[++i];
+        else if (!strcmp(argv[i], "--per-frame")) g_per_frame = 1;
         else if (!strcmp(argv[i], "--oracle")) oracle_mode = 1;
         else if (!strcmp(argv[i], "--oracle-span")) oracle_mode = 2;
         else if (!strcmp(argv[i], "--oracle-ref") && i + 1 < argc) oracle_ref = argv[++i];

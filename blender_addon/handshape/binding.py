@@ -211,6 +211,7 @@ _SIGNATURES = {
     "hs_fit_get_frame_error": (_S, [_P, ctypes.c_int, _D, _D, _D, ctypes.POINTER(_SZ)]),
     "hs_fit_get_keypoint_error": (_S, [_P, _D, ctypes.POINTER(ctypes.c_int), _D]),
     "hs_fit_get_keypoint_weights": (_S, [_P, ctypes.c_int, _D, _SZ, ctypes.POINTER(ctypes.c_int)]),
+    "hs_fit_get_frame_restarted": (_S, [_P, ctypes.c_int, ctypes.POINTER(ctypes.c_int)]),
     "hs_fit_get_posed_mesh": (_S, [_P, ctypes.c_int, _D, _SZ, ctypes.POINTER(ctypes.c_int)]),
     "hs_fit_write_report": (_S, [_P, _P, _STR]),
 }
@@ -759,6 +760,13 @@ class Fit(_Handle):
         _check(self._lib.hs_fit_get_keypoint_weights(self.handle, int(frame), _arr(w, np.float64)[0], w.size,
                                                      ctypes.byref(n)))
         return w, n.value
+
+    def restarted(self, frame):
+        """True if the frame's pose fit was stuck with the hand turned and the
+        fit kept another start (hs_fit_get_frame_restarted)."""
+        r = ctypes.c_int()
+        _check(self._lib.hs_fit_get_frame_restarted(self.handle, int(frame), ctypes.byref(r)))
+        return bool(r.value)
 
     def posed_mesh(self, frame):
         """(vertices (M,3) camera frame, mirrored bool)."""

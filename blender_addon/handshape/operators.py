@@ -653,6 +653,7 @@ class HANDSHAPE_OT_fit(_LibraryOperator, bpy.types.Operator):
                 errs = [fit.frame_error(i)["mean"] * 1e3 for i in range(fit.num_frames)]
                 kp = fit.keypoint_error()
                 distrusted = sum(fit.keypoint_weights(i)[1] for i in range(fit.num_frames))
+                restarted = sum(fit.restarted(i) for i in range(fit.num_frames))
         except binding.HandshapeError as e:
             self.report({'ERROR'}, "Fit failed: %s" % e)
             return {'CANCELLED'}
@@ -666,6 +667,9 @@ class HANDSHAPE_OT_fit(_LibraryOperator, bpy.types.Operator):
         if distrusted:
             # a tracker's gross errors (a lost finger), weighed down
             props.last_fit_summary += "; %d keypoint%s distrusted" % (distrusted, "s" if distrusted > 1 else "")
+        if restarted:
+            # frames whose pose fit was stuck with the hand turned, refitted from another start
+            props.last_fit_summary += "; %d frame%s refitted from another start" % (restarted, "s" if restarted > 1 else "")
         for o in context.selected_objects:
             o.select_set(False)
         for h in hands:

@@ -556,6 +556,8 @@ def build_fit(fit, model, scan_objs, model_path="", heat_max_mm=5.0, density=3):
         kw, _ = fit.keypoint_weights(fi)
         names = binding.joint_names()
         hobj["handshape_keypoints_distrusted"] = ", ".join(names[j] for j in range(len(kw)) if 0 < kw[j] < 0.5)
+        # 1: the pose fit was stuck with the hand turned and another start was kept
+        hobj["handshape_restarted"] = int(fit.restarted(fi))
         add_subdivision(hobj)
         if sobj.parent is not None:
             hobj.parent = sobj.parent

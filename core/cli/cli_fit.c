@@ -91,6 +91,10 @@ int cli_fit(int argc, char **argv) {
                 if (kw[j] > 0 && kw[j] < 0.5) { printf("%s %s", first ? "" : ",", hs_joint_name(j)); first = 0; }
             printf("\n");
         }
+        int restarted = 0;
+        if (hs_fit_get_frame_restarted(fit, i, &restarted) == HS_OK && restarted)
+            printf("           its pose fit was stuck with the hand turned (scan unexplained): refitted from "
+                   "another start\n");
         if (hs_fit_true_surface_error(fit, m, i, &mean, &med, &p95) == HS_OK)
             printf("           true surface to fit (ground truth): mean %.2f mm, median %.2f mm, 95th %.2f mm\n",
                    1e3 * mean, 1e3 * med, 1e3 * p95);

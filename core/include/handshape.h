@@ -818,6 +818,19 @@ HS_API hs_status hs_fit_get_keypoint_error(const hs_fit *fit, double *rms, int *
  * many of the frame's keypoints were weighed below 1/2. */
 HS_API hs_status hs_fit_get_keypoint_weights(const hs_fit *fit, int frame, double *weights, size_t weights_count,
                                              int *num_distrusted);
+/* *restarted: 1 if frame `frame`'s pose fit was stuck in a wrong basin and
+ * the fit kept another start, 0 otherwise. A pose fit starts from inverse
+ * kinematics on the frame's rough keypoints (or the sidecar's pose); from
+ * some views (a fist seen from the side) it can settle with the whole hand
+ * turned, leaving the scan unexplained: its median distance to the fit
+ * above 1.5 times that of the subject's other frames (or of a frame from
+ * the default sensor, at least). Such a frame is fitted again from its
+ * start turned by +-30 degrees about each of the hand's axes, and a start
+ * after which the frame is explained about as well as the others (within
+ * 1.25 times) or clearly better than before (by 20 %) is kept; otherwise the
+ * frame stays as it was, and its residual (hs_fit_get_frame_error) says it
+ * is suspect. */
+HS_API hs_status hs_fit_get_frame_restarted(const hs_fit *fit, int frame, int *restarted);
 /* The frame's posed control mesh (3 * num_vertices doubles) in the scan's
  * camera coordinates; *mirrored (may be NULL) is 1 for a left hand, whose
  * triangles then wind the other way (reverse them to keep outward normals). */

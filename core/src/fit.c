@@ -168,6 +168,16 @@ hs_status hs_fit_get_frame_error(const hs_fit *f, int frame, double *mean, doubl
     return HS_OK;
 }
 
+hs_status hs_fit_get_frame_restarted(const hs_fit *f, int frame, int *restarted) {
+    const char *fn = "hs_fit_get_frame_restarted";
+    HS_TRY(check_fit(f, fn));
+    HS_TRY(check_frame(f, frame, fn));
+    HS_TRY(hs__check_ptr(restarted, fn, "restarted"));
+    *restarted = f->res.restarted ? f->res.restarted[frame] : 0;
+    hs__clear_error();
+    return HS_OK;
+}
+
 hs_status hs_fit_get_posed_mesh(const hs_fit *f, int frame, double *vertices, size_t count, int *mirrored) {
     const char *fn = "hs_fit_get_posed_mesh";
     HS_TRY(check_fit(f, fn));
@@ -229,6 +239,7 @@ hs_status hs_fit_write_report(const hs_fit *f, const hs_model *model, const char
                 json_array_append_new(lost, json_string(hs__joint_names[j]));
         }
         json_object_set_new(fr, "keypoints_distrusted", lost);
+        json_object_set_new(fr, "restarted", json_boolean(f->res.restarted && f->res.restarted[i]));
         json_object_set_new(fr, "theta", jarray(f->res.theta + (size_t)i * f->ndof, (size_t)f->ndof));
         json_array_append_new(frames, fr);
     }

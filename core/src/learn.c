@@ -721,11 +721,24 @@ hs_status hs__fit_frames(const hs_model *model, const hs__frames *d, hs__run *ru
                           run->nested ? "re-posing: pose fit, keypoints reweighed" : "pose fit, keypoints reweighed",
                           run);
     }
+    /* a frame left in a wrong basin (the whole hand turned) would bend beta
+     * in the shape stage: fitted again from other starts first */
+    int8_t *restarted = NULL;
+    if (st == HS_OK && res) {
+        restarted = hs__calloc((size_t)d->F, 1, "restart flags");
+        if (!restarted) st = HS_ERR_NO_MEMORY;
+    }
+    if (st == HS_OK)
+        st = hs__fit_restart_stuck_frames(&lp, d, run, HS__FIT_POSE_ROUNDS, iterations,
+                                          run->nested ? "re-posing: pose fit, another start" : "pose fit, another start",
+                                          restarted);
     if (st == HS_OK && K > 1)
         st = hs__lp_stage(&lp, HS__FREE_THETA | HS__FREE_BETA | HS__FREE_CORR, HS__FIT_SHAPE_ROUNDS, iterations,
                           shape_name, run);
     if (st == HS_OK && res) {
         res->kp_factor = kp_factor;
+        res->restarted = restarted;
+        restarted = NULL;
         res->kp_rms = hs__lp_keypoint_rms(&lp, &res->kp_count);
         /* the weights at the fitted poses: what the fit trusted in the end */
         st = hs__lp_update_keypoint_weights(&lp);
@@ -751,6 +764,7 @@ hs_status hs__fit_frames(const hs_model *model, const hs__frames *d, hs__run *ru
                 memcpy(res->P + (size_t)f * 3 * model->nv, lp.cache[f].P, sizeof(double) * 3 * (size_t)model->nv);
         }
     }
+    free(restarted);
     hs__lp_free_state(&lp);
     if (st == HS_OK && res) res->surf = surf; /* kept: evaluating the fit needs the same surface */
     else hs_surface_destroy(surf);
@@ -762,7 +776,7 @@ hs_status hs__fit_frames(const hs_model *model, const hs__frames *d, hs__run *ru
 
 void hs__fit_result_free(hs__fit_result *r) {
     hs_surface_destroy(r->surf);
-    free(r->beta); free(r->theta); free(r->P); free(r->frame_stats); free(r->frame_points); free(r->kp_wt);
+    free(r->beta); free(r->theta); free(r->P); free(r->frame_stats); free(r->frame_points); free(r->kp_wt); free(r->restarted);
     memset(r, 0, sizeof *r);
 }
 

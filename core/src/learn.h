@@ -36,7 +36,20 @@ typedef struct hs__fit_result {
     int kp_count;             /* keypoints present in all frames */
     double kp_factor;         /* what their weight was scaled by for their measured noise (1: kept) */
     double *kp_wt;            /* F*25: each keypoint's robust weight at the end (lp.kp_wt; 0: absent) */
+    int8_t *restarted;        /* F: 1 where the pose fit was stuck and another start was kept (fit_restart.c) */
 } hs__fit_result;
+
+/* Frames of lp whose pose stage (just run) left the scan unexplained, their
+ * median residual over HS__FIT_STUCK_FACTOR times the subject's other
+ * frames' (or the default sensor's), are fitted again by the same pose stage
+ * (rounds, iterations, name) from their start (d->theta0) turned about the
+ * hand's axes; a start that makes the frame look like the others, or
+ * explains it clearly better than before, is kept.
+ * The other frames' poses and correspondences are left as they were.
+ * restarted (F, may be NULL): 1 for the frames where another start was
+ * kept. fit_restart.c has the why. */
+hs_status hs__fit_restart_stuck_frames(hs__lp *lp, const hs__frames *d, hs__run *run, int rounds, int iterations,
+                                       const char *name, int8_t *restarted);
 
 /* Fit a model (bases fixed) to frames: beta per subject, theta per frame.
  * shape_prior multiplies the weight of the beta prior (1: the default). */

@@ -204,6 +204,54 @@ def test_fit_reweighs_noisy_keypoints(clean_scene, model_k3, tmp_path):
     print("\nfit: " + summary)
 
 
+def _turned(theta, axis, degrees):
+    """theta with its global rotation R turned to R Rot(axis, degrees)."""
+    def rot(w):
+        a = float(np.linalg.norm(w))
+        if a < 1e-12:
+            return np.eye(3)
+        k = np.asarray(w) / a
+        K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
+        return np.eye(3) + np.sin(a) * K + (1 - np.cos(a)) * (K @ K)
+    w = np.zeros(3)
+    w[axis] = np.radians(degrees)
+    R = rot(theta[3:6]) @ rot(w)
+    a = np.arccos(np.clip((np.trace(R) - 1) / 2, -1, 1))
+    v = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]]) / (2 * np.sin(a)) * a
+    out = list(theta)
+    out[3:6] = [float(x) for x in v]
+    return out
+
+
+def test_fit_restarts_stuck_frame(clean_scene, model_k3, tmp_path):
+    """A frame whose start has the hand turned (its sidecar's init pose: the
+    true pose turned -30 degrees about the hand's z axis) leaves the pose fit
+    stuck with the scan unexplained; the fit refits it from other starts, the
+    binding says which frame, the operator's summary counts it and the hand
+    carries handshape_restarted."""
+    data = str(tmp_path / "turned")
+    binding.synth_dataset(data, subjects=1, frames_per_subject=2, seed=7)
+    path = os.path.join(data, "subject_000", "frame_00.json")
+    with open(path) as fh:
+        side = json.load(fh)
+    side["init"] = {"pose": {"theta": _turned(side["ground_truth"]["pose"]["theta"], 2, -30)}}
+    with open(path, "w") as fh:
+        json.dump(side, fh)
+    frames = [path, os.path.join(data, "subject_000", "frame_01.json")]
+    with binding.Model.load(model_k3) as m, binding.Fit.run(m, frames, max_points=300) as fit:
+        flags = [fit.restarted(f) for f in range(2)]
+        errs = [fit.frame_error(f)["median"] * 1e3 for f in range(2)]
+    assert flags == [True, False], (flags, errs)
+    assert errs[0] < 1.5 * errs[1], errs
+    _fit_subject(data, model_k3, "subject_000", max_points=300)
+    summary = bpy.context.scene.handshape.last_fit_summary
+    assert "1 frame refitted from another start" in summary, summary
+    hands = sorted((o for o in bpy.data.collections["subject_000"].objects
+                    if o.get(scene_build.PROP_KIND) == "fit_hand"), key=lambda o: o.name)
+    assert [h["handshape_restarted"] for h in hands] == [1, 0], [(h.name, h["handshape_restarted"]) for h in hands]
+    print("\nfit: %s (scan medians %.2f / %.2f mm)" % (summary, errs[0], errs[1]))
+
+
 def test_fit_distrusts_lost_keypoints(clean_scene, model_k3, tmp_path):
     """A tracker that loses fingers (synthetic gross keypoint errors): the
     keypoints the fit weighs down (binding) are ones the generator moved, and

@@ -12,6 +12,8 @@
 #include "learn_solver.h"
 #include "learn_tables.h"
 #include "model.h"
+#include "ik.h"
+#include "pose.h"
 #include "synth.h"
 #include "test_util.h"
 
@@ -549,6 +551,65 @@ static void test_fit_bad_inputs(void) {
     hs_model_destroy(m);
 }
 
+/* A frame whose pose fit is stuck with the hand turned: its start (IK from
+ * the keypoints) turned -30 degrees about the hand's x axis, where this
+ * frame's pose stage settles with the scan unexplained (median 4.5 mm
+ * against 1.7 from its own start). The fit recognizes it by that residual
+ * and refits it from other starts (fit_restart.c); it ends as well
+ * explained as when it started right, and only that frame is marked, in
+ * the internal result and through the public API. */
+static void test_fit_restarts_stuck_frame(void) {
+    hs_model *m = three_mode_model();
+    if (!m) return;
+    double med[2][2] = {{0}}; /* [started right / turned][frame] */
+    int8_t flags[2][2] = {{0}};
+    for (int turned = 0; turned < 2; turned++) {
+        hs__frames d;
+        two_frames(m, "stuck", &d);
+        if (turned) {
+            double w[3] = {-30 * 3.14159265358979 / 180, 0, 0}, Rl[9], R0[9], R1[9];
+            hs__rotvec_to_matrix(w, Rl);
+            hs__rotvec_to_matrix(d.theta0 + 3, R0);
+            hs__m3_mul(R0, Rl, R1);
+            hs__matrix_to_rotvec(R1, d.theta0 + 3);
+        }
+        hs__run run = {NULL, NULL, hs__now(), 0, 1, 2, 0, 0, 0};
+        hs__fit_result res = {0};
+        CHECK_OK(hs__fit_frames(m, &d, &run, HS__FIT_ITERATIONS, 1.0, &res));
+        for (int f = 0; f < 2 && res.frame_stats; f++) {
+            med[turned][f] = res.frame_stats[3 * f + 1];
+            flags[turned][f] = res.restarted[f];
+        }
+        hs__fit_result_free(&res);
+        hs__frames_free(&d);
+    }
+    fprintf(stderr, "  scan median to the fit, frames 0 / 1: started right %.2f / %.2f mm (restarted %d %d), frame 0 "
+            "turned %.2f / %.2f mm (restarted %d %d)\n", 1e3 * med[0][0], 1e3 * med[0][1], flags[0][0], flags[0][1],
+            1e3 * med[1][0], 1e3 * med[1][1], flags[1][0], flags[1][1]);
+    CHECKF(!flags[0][0] && !flags[0][1], "started right: restarted %d %d", flags[0][0], flags[0][1]);
+    CHECKF(flags[1][0] && !flags[1][1], "frame 0 turned: restarted %d %d", flags[1][0], flags[1][1]);
+    CHECKF(med[1][0] < 1.15 * med[0][0], "frame 0 turned: median %.2f mm against %.2f started right", 1e3 * med[1][0],
+           1e3 * med[0][0]);
+    /* the public getter: frames started from their keypoints are not marked */
+    char p0[600], p1[600];
+    frame_path(p0, sizeof p0, "stuck", 0);
+    frame_path(p1, sizeof p1, "stuck", 1);
+    const char *frames[2] = {p0, p1};
+    hs_fit *fit = NULL;
+    CHECK_OK(hs_fit_frames(m, frames, 2, NULL, NULL, NULL, &fit));
+    int r = -1;
+    for (int f = 0; fit && f < 2; f++) {
+        CHECK_OK(hs_fit_get_frame_restarted(fit, f, &r));
+        CHECKF(r == 0, "frame %d: restarted %d", f, r);
+    }
+    CHECK_ERR(hs_fit_get_frame_restarted(NULL, 0, &r), HS_ERR_INVALID_ARGUMENT);
+    CHECK_ERR(hs_fit_get_frame_restarted(fit, 2, &r), HS_ERR_OUT_OF_RANGE);
+    CHECK_ERR(hs_fit_get_frame_restarted(fit, -1, &r), HS_ERR_OUT_OF_RANGE);
+    CHECK_ERR(hs_fit_get_frame_restarted(fit, 0, NULL), HS_ERR_INVALID_ARGUMENT);
+    hs_fit_destroy(fit);
+    hs_model_destroy(m);
+}
+
 int main(void) {
     snprintf(root, sizeof root, "/tmp/hs_test_fit_XXXXXX");
     if (!mkdtemp(root)) return 1;
@@ -558,6 +619,7 @@ int main(void) {
     RUN(test_fit_keypoint_outliers);
     RUN(test_small_solver_matches_ceres);
     RUN(test_keypoints_pull_free_joints);
+    RUN(test_fit_restarts_stuck_frame);
     tu_rm_rf(root);
     return test_summary();
 }
