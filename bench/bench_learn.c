@@ -158,6 +158,13 @@ static void evaluate_into(const hs_model *model, const hs_dataset *test, int s0,
             hs__shape_eval(model, res.beta, Vn, NULL);
             ne = realloc(ne, sizeof(double) * (nne + gn.n));
             hs__surface_distances(surf, Vn, 3 * (size_t)model->nv, gn.xyz, gn.n, ne + nne);
+            if (g_per_frame) {
+                double sum = 0;
+                for (size_t q = 0; q < gn.n; q++) sum += ne[nne + q];
+                printf("SUBJECT %d neutral_mean=%.4f beta", s, gn.n ? 1e3 * sum / (double)gn.n : 0.0);
+                for (int k = 1; k < model->K; k++) printf(" %.3f", res.beta[k]);
+                printf("\n");
+            }
             nne += gn.n;
             free(Vn);
             hs__cloud_free(&gn);
