@@ -35,15 +35,21 @@
  * frames (3000-3019, 5000-5039, 9000-9099; PCA and joint models) stay below
  * 1.3 times it but for a few: 1.4-1.7 (some of them turned hands), and 2.4-2.6
  * for a hand turned entirely. */
+#ifndef HS__FIT_STUCK_FACTOR
 #define HS__FIT_STUCK_FACTOR 1.5
+#endif
 /* Another start is kept when its pose stage leaves the frame below where it
  * was and either below this many times the level (it then looks like its
  * subject's other frames) ... */
+#ifndef HS__FIT_UNSTUCK_FACTOR
 #define HS__FIT_UNSTUCK_FACTOR 1.25
+#endif
 /* ... or below this fraction of where it was (a frame can be harder than its
  * subject's others: from its true pose, a synthetic frame's median was 1.3
  * times its sibling's, so the level alone rejected good starts). */
+#ifndef HS__FIT_BETTER_FACTOR
 #define HS__FIT_BETTER_FACTOR 0.8
+#endif
 #define HS__FIT_RESTART_DEGREES 30.0
 #define HS__FIT_RESTART_STARTS 6 /* +-angle about the hand's x, y and z axes */
 
