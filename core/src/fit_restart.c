@@ -53,12 +53,14 @@
 #define HS__FIT_RESTART_DEGREES 30.0
 #define HS__FIT_RESTART_STARTS 6 /* +-angle about the hand's x, y and z axes */
 
-/* One frame's per-point state and pose, to put back what a start changed. */
+/* One frame's pose and correspondences, to put back what a start changed.
+ * What derives from them (boundary trimming, keypoint weights) is not kept:
+ * every stage recomputes it from them before it solves, as does the fit's
+ * result. */
 typedef struct frame_state {
     double *theta; /* ndof */
     int32_t *face; /* the frame's points */
-    double *ab, *trim;
-    double kp_wt[HS_NUM_JOINTS];
+    double *ab;
 } frame_state;
 
 static size_t frame_points(const hs__frames *d, int f) { return d->frame_first[f + 1] - d->frame_first[f]; }
@@ -67,12 +69,11 @@ static int state_alloc(frame_state *s, int nd, size_t n) {
     s->theta = malloc(sizeof(double) * (size_t)nd);
     s->face = malloc(sizeof(int32_t) * (n ? n : 1));
     s->ab = malloc(sizeof(double) * 2 * (n ? n : 1));
-    s->trim = malloc(sizeof(double) * (n ? n : 1));
-    return s->theta && s->face && s->ab && s->trim;
+    return s->theta && s->face && s->ab;
 }
 
 static void state_free(frame_state *s) {
-    free(s->theta); free(s->face); free(s->ab); free(s->trim);
+    free(s->theta); free(s->face); free(s->ab);
     memset(s, 0, sizeof *s);
 }
 
@@ -81,8 +82,6 @@ static void state_save(frame_state *s, const hs__lp *lp, const hs__frames *d, in
     memcpy(s->theta, lp->theta + (size_t)f * lp->ndof, sizeof(double) * (size_t)lp->ndof);
     memcpy(s->face, lp->face + n0, sizeof(int32_t) * n);
     memcpy(s->ab, lp->ab + 2 * n0, sizeof(double) * 2 * n);
-    if (lp->trim_weight) memcpy(s->trim, lp->trim_weight + n0, sizeof(double) * n);
-    if (lp->kp_wt) memcpy(s->kp_wt, lp->kp_wt + (size_t)f * HS_NUM_JOINTS, sizeof s->kp_wt);
 }
 
 static void state_restore(const frame_state *s, hs__lp *lp, const hs__frames *d, int f) {
@@ -90,8 +89,6 @@ static void state_restore(const frame_state *s, hs__lp *lp, const hs__frames *d,
     memcpy(lp->theta + (size_t)f * lp->ndof, s->theta, sizeof(double) * (size_t)lp->ndof);
     memcpy(lp->face + n0, s->face, sizeof(int32_t) * n);
     memcpy(lp->ab + 2 * n0, s->ab, sizeof(double) * 2 * n);
-    if (lp->trim_weight) memcpy(lp->trim_weight + n0, s->trim, sizeof(double) * n);
-    if (lp->kp_wt) memcpy(lp->kp_wt + (size_t)f * HS_NUM_JOINTS, s->kp_wt, sizeof s->kp_wt);
 }
 
 static double frame_median(const hs__lp *lp, int f) {
@@ -170,11 +167,6 @@ hs_status hs__fit_restart_stuck_frames(hs__lp *lp, const hs__frames *d, hs__run 
     /* the frames that were not stuck exactly as they were; the stuck ones
      * from their best start (or as they were, if none was good enough) */
     for (int f = 0; f < F; f++) state_restore(stuck[f] ? &best[f] : &orig[f], lp, d, f);
-    if (lp->trim_weight) {
-        size_t trimmed = 0;
-        for (size_t n = 0; n < lp->N; n++) trimmed += lp->trim_weight[n] == 0;
-        lp->num_trimmed = trimmed;
-    }
     hs__lp_prepare_frames(lp, 0, F, false);
 done:
     if (orig)
