@@ -11,14 +11,15 @@
  * pose, spoiling every frame of the subject (validation subject 9042: beta
  * at -6.9 standard deviations, 5.5 mm posed error against 1.5). Such a
  * frame is recognized by that residual and fitted again from its start
- * turned by ±30° about each of the hand's axes; a start after which the
- * frame looks like its subject's others, or is explained clearly better
- * than before, is kept. The frames that were not stuck are left exactly as
- * they were. docs/learning.md has the figures.
+ * turned by ±30° about each of the hand's axes, on a problem of that frame
+ * alone; a start after which the frame looks like its subject's others, or
+ * is explained clearly better than before, is kept. The frames that were
+ * not stuck are left exactly as they were. docs/learning.md has the figures.
  */
 #include "learn.h"
 
 #include "ik.h"
+#include "learn_jobs.h"
 #include "pose.h"
 
 #include <math.h>
@@ -34,9 +35,12 @@
 /* Stuck: above this many times the level. The pose stages of 320 validation
  * frames (3000-3019, 5000-5039, 9000-9099; PCA and joint models) stay below
  * 1.3 times it but for a few: 1.4-1.7 (some of them turned hands), and 2.4-2.6
- * for a hand turned entirely. */
+ * for a hand turned entirely. At 1.3 rather than 1.5 two more validation
+ * frames of the learned models were refitted, both better; at 1.15
+ * eighteen more, 4 of them worse, and the mean fit time went from ~110 to
+ * 170-200 ms (docs/learning.md). */
 #ifndef HS__FIT_STUCK_FACTOR
-#define HS__FIT_STUCK_FACTOR 1.5
+#define HS__FIT_STUCK_FACTOR 1.3
 #endif
 /* Another start is kept when its pose stage leaves the frame below where it
  * was and either below this many times the level (it then looks like its
@@ -53,43 +57,7 @@
 #define HS__FIT_RESTART_DEGREES 30.0
 #define HS__FIT_RESTART_STARTS 6 /* +-angle about the hand's x, y and z axes */
 
-/* One frame's pose and correspondences, to put back what a start changed.
- * What derives from them (boundary trimming, keypoint weights) is not kept:
- * every stage recomputes it from them before it solves, as does the fit's
- * result. */
-typedef struct frame_state {
-    double *theta; /* ndof */
-    int32_t *face; /* the frame's points */
-    double *ab;
-} frame_state;
-
 static size_t frame_points(const hs__frames *d, int f) { return d->frame_first[f + 1] - d->frame_first[f]; }
-
-static int state_alloc(frame_state *s, int nd, size_t n) {
-    s->theta = malloc(sizeof(double) * (size_t)nd);
-    s->face = malloc(sizeof(int32_t) * (n ? n : 1));
-    s->ab = malloc(sizeof(double) * 2 * (n ? n : 1));
-    return s->theta && s->face && s->ab;
-}
-
-static void state_free(frame_state *s) {
-    free(s->theta); free(s->face); free(s->ab);
-    memset(s, 0, sizeof *s);
-}
-
-static void state_save(frame_state *s, const hs__lp *lp, const hs__frames *d, int f) {
-    const size_t n0 = d->frame_first[f], n = frame_points(d, f);
-    memcpy(s->theta, lp->theta + (size_t)f * lp->ndof, sizeof(double) * (size_t)lp->ndof);
-    memcpy(s->face, lp->face + n0, sizeof(int32_t) * n);
-    memcpy(s->ab, lp->ab + 2 * n0, sizeof(double) * 2 * n);
-}
-
-static void state_restore(const frame_state *s, hs__lp *lp, const hs__frames *d, int f) {
-    const size_t n0 = d->frame_first[f], n = frame_points(d, f);
-    memcpy(lp->theta + (size_t)f * lp->ndof, s->theta, sizeof(double) * (size_t)lp->ndof);
-    memcpy(lp->face + n0, s->face, sizeof(int32_t) * n);
-    memcpy(lp->ab + 2 * n0, s->ab, sizeof(double) * 2 * n);
-}
 
 static double frame_median(const hs__lp *lp, int f) {
     double mean, median, p95;
@@ -109,71 +77,99 @@ static void turn_start(double *theta, int axis, double angle) {
     hs__matrix_to_rotvec(R1, theta + 3);
 }
 
+/* The starts: job i fits stuck frame frames[i / STARTS] again from its
+ * start turned the (i % STARTS)-th way, on a problem of that frame alone.
+ * The pose stage fits each frame on its own anyway (beta is held), so the
+ * other frames need not be solved again, and the starts, independent, run
+ * on the cores (learn_jobs.h): the same result at any thread count. */
+typedef struct starts {
+    const hs__lp *lp;
+    const hs__frames *d;
+    const int *frames;
+    int rounds, iterations;
+    const char *name;
+    hs__lp *sub;    /* per job: its frame's problem, kept for the choice */
+    int8_t *made;   /* per job: sub holds a problem (to free) */
+    double *median; /* per job: the frame's median scan residual after it */
+} starts;
+
+static hs_status run_start(void *ctx, int i, hs__run *run) {
+    starts *c = ctx;
+    const int f = c->frames[i / HS__FIT_RESTART_STARTS], a = i % HS__FIT_RESTART_STARTS, nd = c->lp->ndof;
+    const double angle = HS__FIT_RESTART_DEGREES * 3.14159265358979323846 / 180;
+    hs__lp *sub = &c->sub[i];
+    HS_TRY(hs__lp_frame_problem(c->lp, f, sub));
+    c->made[i] = 1;
+    memcpy(sub->theta, c->d->theta0 + (size_t)f * nd, sizeof(double) * (size_t)nd);
+    turn_start(sub->theta, a / 2, a % 2 ? -angle : angle);
+    HS_TRY(hs__lp_init_correspondences(sub, 1));
+    HS_TRY(hs__lp_stage(sub, HS__FREE_THETA | HS__FREE_CORR, c->rounds, c->iterations, c->name, run));
+    c->median[i] = frame_median(sub, 0);
+    return HS_OK;
+}
+
+/* Every start of the nstuck frames whose level is set (>= 0), then each
+ * such frame from its best start that passes, in the starts' order, or as
+ * it was if none does. */
+static hs_status refit_stuck(hs__lp *lp, const hs__frames *d, hs__run *run, int rounds, int iterations,
+                             const char *name, const double *med, const double *level, int nstuck,
+                             int8_t *restarted) {
+    const int n = nstuck * HS__FIT_RESTART_STARTS;
+    int *frames = hs__alloc((size_t)nstuck, sizeof(int), "stuck frames");
+    starts c = {lp, d, frames, rounds, iterations, name, hs__calloc((size_t)n, sizeof(hs__lp), "restart problems"),
+                hs__calloc((size_t)n, 1, "restart problems"), hs__alloc((size_t)n, sizeof(double), "restart residuals")};
+    hs_status st = HS_OK;
+    if (!frames || !c.sub || !c.made || !c.median) st = HS_ERR_NO_MEMORY;
+    if (st == HS_OK) {
+        for (int f = 0, q = 0; f < lp->F; f++)
+            if (level[f] >= 0) frames[q++] = f;
+        if (!run->nested) run->num_stages += n;
+        st = hs__run_jobs(n, 1, run_start, &c, run);
+    }
+    for (int q = 0; q < nstuck && st == HS_OK; q++) {
+        const int f = frames[q];
+        int chosen = -1;
+        double best = med[f];
+        for (int a = 0; a < HS__FIT_RESTART_STARTS; a++) {
+            const double m = c.median[q * HS__FIT_RESTART_STARTS + a];
+            if (m < best && (m < HS__FIT_UNSTUCK_FACTOR * level[f] || m < HS__FIT_BETTER_FACTOR * med[f])) {
+                best = m;
+                chosen = q * HS__FIT_RESTART_STARTS + a;
+            }
+        }
+        if (chosen >= 0) hs__lp_commit_frame_problem(&c.sub[chosen], lp, f);
+        if (restarted) restarted[f] = chosen >= 0;
+    }
+    if (st == HS_OK) hs__lp_prepare_frames(lp, 0, lp->F, false);
+    for (int i = 0; c.made && i < n; i++)
+        if (c.made[i]) hs__lp_free_frame_problem(&c.sub[i]);
+    free(frames); free(c.sub); free(c.made); free(c.median);
+    return st;
+}
+
 hs_status hs__fit_restart_stuck_frames(hs__lp *lp, const hs__frames *d, hs__run *run, int rounds, int iterations,
                                        const char *name, int8_t *restarted) {
-    const int F = lp->F, nd = lp->ndof;
+    const int F = lp->F;
     if (restarted) memset(restarted, 0, (size_t)F);
     if (F < 1 || lp->N == 0) return HS_OK;
-    double *med = malloc(sizeof(double) * (size_t)F), *level = malloc(sizeof(double) * (size_t)F);
-    int8_t *stuck = calloc((size_t)F, 1);
-    frame_state *orig = calloc((size_t)F, sizeof *orig), *best = calloc((size_t)F, sizeof *best);
-    double *best_med = malloc(sizeof(double) * (size_t)F);
-    hs_status st = HS_OK;
-    if (!med || !level || !stuck || !orig || !best || !best_med) { st = HS_ERR_NO_MEMORY; goto done; }
-    for (int f = 0; f < F; f++) med[f] = frame_median(lp, f);
+    double *med = hs__alloc((size_t)F, sizeof(double), "frame residuals");
+    double *level = hs__alloc((size_t)F, sizeof(double), "frame levels");
+    hs_status st = med && level ? HS_OK : HS_ERR_NO_MEMORY;
     int nstuck = 0;
-    for (int f = 0; f < F; f++) {
+    for (int f = 0; f < F && st == HS_OK; f++) med[f] = frame_median(lp, f);
+    /* stuck: above HS__FIT_STUCK_FACTOR times the level, every frame judged
+     * before any is refitted; level -1 marks the frames that are not */
+    for (int f = 0; f < F && st == HS_OK; f++) {
         double others = INFINITY; /* the subject's other frames' best */
         for (int g = 0; g < F; g++)
             if (g != f && lp->frame_subject[g] == lp->frame_subject[f] && frame_points(d, g) > 0)
                 others = fmin(others, med[g]);
         level[f] = isfinite(others) ? fmax(HS__FIT_RESIDUAL_FLOOR, others) : HS__FIT_RESIDUAL_FLOOR;
-        stuck[f] = frame_points(d, f) > 0 && med[f] > HS__FIT_STUCK_FACTOR * level[f];
-        nstuck += stuck[f];
+        if (frame_points(d, f) > 0 && med[f] > HS__FIT_STUCK_FACTOR * level[f]) nstuck++;
+        else level[f] = -1;
     }
-    if (!nstuck) goto done;
-    for (int f = 0; f < F; f++) {
-        if (!state_alloc(&orig[f], nd, frame_points(d, f)) ||
-            (stuck[f] && !state_alloc(&best[f], nd, frame_points(d, f)))) {
-            st = HS_ERR_NO_MEMORY;
-            goto done;
-        }
-        state_save(&orig[f], lp, d, f);
-        if (stuck[f]) { state_save(&best[f], lp, d, f); best_med[f] = med[f]; }
-    }
-    if (!run->nested) run->num_stages += HS__FIT_RESTART_STARTS;
-    const double angle = HS__FIT_RESTART_DEGREES * 3.14159265358979323846 / 180;
-    for (int a = 0; a < HS__FIT_RESTART_STARTS && st == HS_OK; a++) {
-        /* every frame from where the pose stage left it, the stuck ones turned */
-        for (int f = 0; f < F; f++) {
-            state_restore(&orig[f], lp, d, f);
-            if (!stuck[f]) continue;
-            memcpy(lp->theta + (size_t)f * nd, d->theta0 + (size_t)f * nd, sizeof(double) * nd);
-            turn_start(lp->theta + (size_t)f * nd, a / 2, a % 2 ? -angle : angle);
-        }
-        st = hs__lp_init_correspondences(lp, run->threads);
-        if (st == HS_OK) st = hs__lp_stage(lp, HS__FREE_THETA | HS__FREE_CORR, rounds, iterations, name, run);
-        if (st != HS_OK) break;
-        for (int f = 0; f < F; f++) {
-            if (!stuck[f]) continue;
-            const double m = frame_median(lp, f);
-            if (m < best_med[f] && (m < HS__FIT_UNSTUCK_FACTOR * level[f] || m < HS__FIT_BETTER_FACTOR * med[f])) {
-                best_med[f] = m;
-                state_save(&best[f], lp, d, f);
-                if (restarted) restarted[f] = 1;
-            }
-        }
-    }
-    /* the frames that were not stuck exactly as they were; the stuck ones
-     * from their best start (or as they were, if none was good enough) */
-    for (int f = 0; f < F; f++) state_restore(stuck[f] ? &best[f] : &orig[f], lp, d, f);
-    hs__lp_prepare_frames(lp, 0, F, false);
-done:
-    if (orig)
-        for (int f = 0; f < F; f++) state_free(&orig[f]);
-    if (best)
-        for (int f = 0; f < F; f++) state_free(&best[f]);
-    free(orig); free(best); free(med); free(level); free(stuck); free(best_med);
+    if (st == HS_OK && nstuck) st = refit_stuck(lp, d, run, rounds, iterations, name, med, level, nstuck, restarted);
+    free(med); free(level);
     if (st == HS_ERR_NO_MEMORY) return hs__error(st, "fit: out of memory restarting stuck frames");
     return st;
 }

@@ -122,6 +122,69 @@ void hs__lp_get_basis(const hs__lp *lp, double *V, double *L) {
     }
 }
 
+/* ---- one frame's problem ----------------------------------------------- */
+
+static size_t first_point(const hs__lp *lp, int f);
+
+hs_status hs__lp_frame_problem(const hs__lp *lp, int f, hs__lp *sub) {
+    static const int32_t subject0 = 0;
+    const size_t n0 = first_point(lp, f), n = first_point(lp, f + 1) - n0;
+    const int K = lp->K, nd = lp->ndof;
+    /* everything lp has set (weights, priors, tables, shared shape), then
+     * what is frame f's or sub's own */
+    *sub = *lp;
+    sub->S = 1; sub->F = 1;
+    sub->frame_subject = &subject0;
+    sub->N = n;
+    sub->x = lp->x + 3 * n0;
+    sub->point_weight = lp->point_weight && lp->point_weight != lp->trim_weight ? lp->point_weight + n0 : NULL;
+    sub->trim_weight = NULL; sub->num_trimmed = 0;
+    sub->kp = lp->kp ? lp->kp + (size_t)f * 3 * HS_NUM_JOINTS : NULL;
+    sub->kp_present = lp->kp_present ? lp->kp_present + (size_t)f * HS_NUM_JOINTS : NULL;
+    sub->kp_wt = NULL;
+    sub->vj_count = sub->vj = NULL;
+    sub->cache = NULL; sub->memo = NULL; sub->small_ws = NULL;
+    int32_t *frame = hs__calloc(n ? n : 1, sizeof(int32_t), "frame points"); /* all frame 0 */
+    sub->frame = frame;
+    sub->face = hs__alloc(n ? n : 1, sizeof(int32_t), "correspondence faces");
+    sub->ab = hs__alloc(2 * (n ? n : 1), sizeof(double), "correspondences");
+    sub->unknowns = hs__alloc((size_t)nd + (size_t)K, sizeof(double), "unknowns");
+    if (!frame || !sub->face || !sub->ab || !sub->unknowns) {
+        hs__lp_free_frame_problem(sub);
+        return HS_ERR_NO_MEMORY;
+    }
+    sub->theta = sub->unknowns;
+    sub->beta = sub->theta + nd;
+    memcpy(sub->theta, lp->theta + (size_t)f * nd, sizeof(double) * (size_t)nd);
+    memcpy(sub->beta, lp->beta + (size_t)lp->frame_subject[f] * K, sizeof(double) * (size_t)K);
+    memcpy(sub->face, lp->face + n0, sizeof(int32_t) * n);
+    memcpy(sub->ab, lp->ab + 2 * n0, sizeof(double) * 2 * n);
+    hs_status st = hs__lp_vertex_joints(sub);
+    if (st == HS_OK) st = hs__lp_alloc_caches(sub);
+    if (st != HS_OK) {
+        hs__lp_free_frame_problem(sub);
+        return st;
+    }
+    if (lp->memo) hs__lp_enable_stencil_memo(sub, (size_t)64 << 20); /* as lp: the same result, faster */
+    hs__lp_prepare_frames(sub, 0, 1, false);
+    return HS_OK;
+}
+
+void hs__lp_free_frame_problem(hs__lp *sub) {
+    /* V, L, W and the scales are lp's; theta and beta are sub's unknowns */
+    sub->V = sub->L = sub->W = sub->cscale = NULL;
+    free((void *)sub->frame);
+    sub->frame = NULL;
+    hs__lp_free_state(sub);
+}
+
+void hs__lp_commit_frame_problem(const hs__lp *sub, hs__lp *lp, int f) {
+    const size_t n0 = first_point(lp, f);
+    memcpy(lp->theta + (size_t)f * lp->ndof, sub->theta, sizeof(double) * (size_t)lp->ndof);
+    memcpy(lp->face + n0, sub->face, sizeof(int32_t) * sub->N);
+    memcpy(lp->ab + 2 * n0, sub->ab, sizeof(double) * 2 * sub->N);
+}
+
 /* ---- per-frame work on two threads ------------------------------------ */
 
 typedef struct job {

@@ -40,6 +40,19 @@ hs_status hs__lp_setup(hs__lp *lp, const hs_model *tmpl, const hs_surface *surf,
                        const double *beta);
 void hs__lp_free_state(hs__lp *lp);
 
+/* The problem of lp's frame f alone, for fitting that frame again (a stuck
+ * frame's other starts, fit_restart.c): lp's model, surface, tables and
+ * term weights, frame f's points and keypoints as frame 0 of subject 0,
+ * with that subject's beta and the frame's pose and correspondences. lp's
+ * shape unknowns (V, L, W, the scales) are shared, read-only: a stage of
+ * sub may free only theta, beta and the correspondences. sub owns the rest
+ * (free with hs__lp_free_frame_problem); lp must outlive it. */
+hs_status hs__lp_frame_problem(const hs__lp *lp, int f, hs__lp *sub);
+void hs__lp_free_frame_problem(hs__lp *sub);
+/* sub's pose and correspondences back into lp's frame f (lp's caches are
+ * then stale: hs__lp_prepare_frames). */
+void hs__lp_commit_frame_problem(const hs__lp *sub, hs__lp *lp, int f);
+
 /* The energy's default term weights (docs/learning.md). */
 void hs__lp_default_weights(hs__lp *lp);
 

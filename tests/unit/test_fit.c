@@ -610,6 +610,82 @@ static void test_fit_restarts_stuck_frame(void) {
     hs_model_destroy(m);
 }
 
+/* A frame's own problem (hs__lp_frame_problem, for the stuck frames'
+ * restarts) fits that frame as the whole problem's pose stage does: the
+ * frames are independent while beta is held, so only the solver's
+ * stopping differs. The subject's beta carries over, committing writes
+ * only that frame, and (under ASan) the shared shape is not freed. */
+static void test_frame_problem_matches_whole(void) {
+    hs_model *m = three_mode_model();
+    if (!m) return;
+    hs__frames d;
+    two_frames(m, "framepb", &d);
+    hs__tables t;
+    CHECK_OK(hs__tables_build(m, &t));
+    hs_surface *surf = NULL;
+    CHECK_OK(hs_surface_create(m, &surf));
+    const double beta0[3] = {1, 0.6, -0.4};
+    hs__lp lp[2];
+    const unsigned pose = HS__FREE_THETA | HS__FREE_CORR;
+    hs__run run = {NULL, NULL, hs__now(), 0, 1, 2, 0, 0, 0};
+    for (int i = 0; i < 2; i++) {
+        CHECK_OK(hs__lp_setup(&lp[i], m, surf, &t, &d, 3, m->basis_v, m->basis_l, m->skin_w, beta0));
+        lp[i].w_kp = 300;
+        lp[i].kp_robust = 2;
+        hs__lp_enable_stencil_memo(&lp[i], (size_t)64 << 20);
+        CHECK_OK(hs__lp_init_correspondences(&lp[i], 1));
+    }
+    const int nd = lp[0].ndof;
+    const size_t n0 = d.frame_first[1], n1 = d.N - n0;
+    /* the whole problem's pose stage */
+    CHECK_OK(hs__lp_stage(&lp[0], pose, 3, 8, "whole", &run));
+    /* frame 1 alone, started where the whole problem started */
+    double th0[HS__MAX_DOFS];
+    int32_t *face0 = malloc(sizeof(int32_t) * n0);
+    double *ab0 = malloc(sizeof(double) * 2 * n0);
+    memcpy(th0, lp[1].theta, sizeof(double) * nd);
+    memcpy(face0, lp[1].face, sizeof(int32_t) * n0);
+    memcpy(ab0, lp[1].ab, sizeof(double) * 2 * n0);
+    hs__lp sub;
+    CHECK_OK(hs__lp_frame_problem(&lp[1], 1, &sub));
+    CHECK(sub.F == 1 && sub.S == 1 && sub.N == n1);
+    CHECK(sub.beta[1] == beta0[1] && sub.beta[2] == beta0[2]);
+    CHECK_OK(hs__lp_stage(&sub, pose, 3, 8, "frame 1", &run));
+    hs__lp_commit_frame_problem(&sub, &lp[1], 1);
+    hs__lp_free_frame_problem(&sub);
+    hs__lp_prepare_frames(&lp[1], 0, 2, false);
+    CHECK(!memcmp(th0, lp[1].theta, sizeof(double) * nd) && !memcmp(face0, lp[1].face, sizeof(int32_t) * n0) &&
+          !memcmp(ab0, lp[1].ab, sizeof(double) * 2 * n0)); /* frame 0 untouched */
+    double dt = 0, dr = 0, dth = 0, mean[2], med[2], p95;
+    size_t count[2];
+    for (int q = 0; q < nd; q++) {
+        const double e = fabs(lp[0].theta[nd + q] - lp[1].theta[nd + q]);
+        if (q < 3) dt = fmax(dt, e);
+        else if (q < 6) dr = fmax(dr, e);
+        else dth = fmax(dth, e);
+    }
+    for (int i = 0; i < 2; i++) hs__lp_frame_errors(&lp[i], 1, &mean[i], &med[i], &p95, &count[i]);
+    fprintf(stderr, "  frame 1 in the whole problem / alone: scan median %.4f / %.4f mm, mean %.4f / %.4f mm; "
+            "poses differ by %.3f mm, %.4f rad (global), %.4f rad (joints)\n", 1e3 * med[0], 1e3 * med[1],
+            1e3 * mean[0], 1e3 * mean[1], 1e3 * dt, dr, dth);
+    CHECK(count[0] == n1 && count[1] == n1);
+    /* 24 Levenberg-Marquardt iterations do not converge the fingers' angles
+     * (they differ by up to 0.04 rad, where the data barely pin them: the
+     * trust region is shared by the frames of one problem), so the check is
+     * an equally good fit: the scan explained within 1 %, the hand in the
+     * same place */
+    CHECKF(fabs(mean[0] - mean[1]) < 0.01 * mean[0] && fabs(med[0] - med[1]) < 0.01 * med[0],
+           "frame 1: scan mean %.4f / %.4f mm, median %.4f / %.4f", 1e3 * mean[0], 1e3 * mean[1], 1e3 * med[0],
+           1e3 * med[1]);
+    CHECKF(dt < 1e-4 && dr < 0.01, "frame 1: the hand moved by %.3f mm, %.4f rad", 1e3 * dt, dr);
+    free(face0); free(ab0);
+    for (int i = 0; i < 2; i++) hs__lp_free_state(&lp[i]);
+    hs_surface_destroy(surf);
+    hs__tables_free(&t);
+    hs__frames_free(&d);
+    hs_model_destroy(m);
+}
+
 int main(void) {
     snprintf(root, sizeof root, "/tmp/hs_test_fit_XXXXXX");
     if (!mkdtemp(root)) return 1;
@@ -620,6 +696,7 @@ int main(void) {
     RUN(test_small_solver_matches_ceres);
     RUN(test_keypoints_pull_free_joints);
     RUN(test_fit_restarts_stuck_frame);
+    RUN(test_frame_problem_matches_whole);
     tu_rm_rf(root);
     return test_summary();
 }
