@@ -20,6 +20,7 @@
 #include "handshape.h"
 
 #include <dirent.h>
+#include <pthread.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -558,11 +559,32 @@ static void test_fit_bad_inputs(void) {
  * and refits it from other starts (fit_restart.c); it ends as well
  * explained as when it started right, and only that frame is marked, in
  * the internal result and through the public API. */
+/* What a fit's progress callback sees (and, with cancel set, a cancel as
+ * soon as the stuck frame's starts report). */
+typedef struct progress_seen {
+    pthread_t caller;
+    int cancel;
+    int calls, restart_calls, other_thread, bad_index, max_index, num_stages;
+} progress_seen;
+
+static int see_progress(void *user, const hs_progress *p) {
+    progress_seen *c = user;
+    c->calls++;
+    if (!pthread_equal(pthread_self(), c->caller)) c->other_thread++;
+    if (p->stage_index < 0 || p->stage_index >= p->num_stages) c->bad_index++;
+    if (p->stage_index > c->max_index) c->max_index = p->stage_index;
+    c->num_stages = p->num_stages;
+    const int restart = p->stage && strstr(p->stage, "another start") != NULL;
+    c->restart_calls += restart;
+    return c->cancel && restart;
+}
+
 static void test_fit_restarts_stuck_frame(void) {
     hs_model *m = three_mode_model();
     if (!m) return;
     double med[2][2] = {{0}}; /* [started right / turned][frame] */
     int8_t flags[2][2] = {{0}};
+    progress_seen seen[2];
     for (int turned = 0; turned < 2; turned++) {
         hs__frames d;
         two_frames(m, "stuck", &d);
@@ -573,7 +595,8 @@ static void test_fit_restarts_stuck_frame(void) {
             hs__m3_mul(R0, Rl, R1);
             hs__matrix_to_rotvec(R1, d.theta0 + 3);
         }
-        hs__run run = {NULL, NULL, hs__now(), 0, 1, 2, 0, 0, 0};
+        seen[turned] = (progress_seen){.caller = pthread_self(), .max_index = -1};
+        hs__run run = {see_progress, &seen[turned], hs__now(), 0, 1, 2, 0, 0, 0};
         hs__fit_result res = {0};
         CHECK_OK(hs__fit_frames(m, &d, &run, HS__FIT_ITERATIONS, 1.0, &res));
         for (int f = 0; f < 2 && res.frame_stats; f++) {
@@ -581,8 +604,30 @@ static void test_fit_restarts_stuck_frame(void) {
             flags[turned][f] = res.restarted[f];
         }
         hs__fit_result_free(&res);
+        if (turned) { /* cancelled during the starts: a clean stop (ASan: nothing leaks) */
+            progress_seen c = {.caller = pthread_self(), .cancel = 1, .max_index = -1};
+            hs__run rc = {see_progress, &c, hs__now(), 0, 1, 2, 0, 0, 0};
+            hs__fit_result rr = {0};
+            CHECK_ERR(hs__fit_frames(m, &d, &rc, HS__FIT_ITERATIONS, 1.0, &rr), HS_ERR_CANCELLED);
+            CHECK(c.restart_calls >= 1 && c.other_thread == 0);
+            hs__fit_result_free(&rr);
+        }
         hs__frames_free(&d);
     }
+    /* the starts report as stages of the fit, on the caller's thread (they
+     * run on two), numbered within the stage count: 2 (pose, shape), and 6
+     * more for the stuck frame */
+    fprintf(stderr, "  progress: %d / %d calls, stages 0-%d of %d / 0-%d of %d, %d calls from the starts\n",
+            seen[0].calls, seen[1].calls, seen[0].max_index, seen[0].num_stages, seen[1].max_index,
+            seen[1].num_stages, seen[1].restart_calls);
+    for (int i = 0; i < 2; i++)
+        CHECKF(seen[i].calls > 0 && !seen[i].other_thread && !seen[i].bad_index &&
+                   seen[i].max_index == seen[i].num_stages - 1,
+               "run %d: %d calls, %d from another thread, %d out of range, stages up to %d of %d", i, seen[i].calls,
+               seen[i].other_thread, seen[i].bad_index, seen[i].max_index, seen[i].num_stages);
+    CHECK(seen[0].restart_calls == 0 && seen[1].restart_calls > 0);
+    CHECKF(seen[1].num_stages == seen[0].num_stages + 6, "stages %d against %d", seen[1].num_stages,
+           seen[0].num_stages);
     fprintf(stderr, "  scan median to the fit, frames 0 / 1: started right %.2f / %.2f mm (restarted %d %d), frame 0 "
             "turned %.2f / %.2f mm (restarted %d %d)\n", 1e3 * med[0][0], 1e3 * med[0][1], flags[0][0], flags[0][1],
             1e3 * med[1][0], 1e3 * med[1][1], flags[1][0], flags[1][1]);
