@@ -823,7 +823,7 @@ HS_API hs_status hs_fit_get_keypoint_weights(const hs_fit *fit, int frame, doubl
  * kinematics on the frame's rough keypoints (or the sidecar's pose); from
  * some views (a fist seen from the side) it can settle with the whole hand
  * turned, leaving the scan unexplained: its median distance to the fit
- * above 1.5 times that of the subject's other frames (or of a frame from
+ * above 1.3 times that of the subject's other frames (or of a frame from
  * the default sensor, at least). Such a frame is fitted again from its
  * start turned by +-30 degrees about each of the hand's axes, and a start
  * after which the frame is explained about as well as the others (within
