@@ -88,8 +88,7 @@ typedef struct starts {
     const int *frames;
     int rounds, iterations;
     const char *name;
-    hs__lp *sub;    /* per job: its frame's problem, kept for the choice */
-    int8_t *made;   /* per job: sub holds a problem (to free) */
+    hs__lp *sub;    /* per job: its frame's problem, kept for the choice (zeroed until made) */
     double *median; /* per job: the frame's median scan residual after it */
 } starts;
 
@@ -99,7 +98,6 @@ static hs_status run_start(void *ctx, int i, hs__run *run) {
     const double angle = HS__FIT_RESTART_DEGREES * 3.14159265358979323846 / 180;
     hs__lp *sub = &c->sub[i];
     HS_TRY(hs__lp_frame_problem(c->lp, f, sub));
-    c->made[i] = 1;
     memcpy(sub->theta, c->d->theta0 + (size_t)f * nd, sizeof(double) * (size_t)nd);
     turn_start(sub->theta, a / 2, a % 2 ? -angle : angle);
     HS_TRY(hs__lp_init_correspondences(sub, 1));
@@ -117,15 +115,16 @@ static hs_status refit_stuck(hs__lp *lp, const hs__frames *d, hs__run *run, int 
     const int n = nstuck * HS__FIT_RESTART_STARTS;
     int *frames = hs__alloc((size_t)nstuck, sizeof(int), "stuck frames");
     starts c = {lp, d, frames, rounds, iterations, name, hs__calloc((size_t)n, sizeof(hs__lp), "restart problems"),
-                hs__calloc((size_t)n, 1, "restart problems"), hs__alloc((size_t)n, sizeof(double), "restart residuals")};
+                hs__alloc((size_t)n, sizeof(double), "restart residuals")};
     hs_status st = HS_OK;
-    if (!frames || !c.sub || !c.made || !c.median) st = HS_ERR_NO_MEMORY;
+    if (!frames || !c.sub || !c.median) st = HS_ERR_NO_MEMORY;
     if (st == HS_OK) {
         for (int f = 0, q = 0; f < lp->F; f++)
             if (level[f] >= 0) frames[q++] = f;
         if (!run->nested) run->num_stages += n;
         st = hs__run_jobs(n, 1, run_start, &c, run);
     }
+    int committed = 0;
     for (int q = 0; q < nstuck && st == HS_OK; q++) {
         const int f = frames[q];
         int chosen = -1;
@@ -137,13 +136,12 @@ static hs_status refit_stuck(hs__lp *lp, const hs__frames *d, hs__run *run, int 
                 chosen = q * HS__FIT_RESTART_STARTS + a;
             }
         }
-        if (chosen >= 0) hs__lp_commit_frame_problem(&c.sub[chosen], lp, f);
+        if (chosen >= 0) { hs__lp_commit_frame_problem(&c.sub[chosen], lp, f); committed = 1; }
         if (restarted) restarted[f] = chosen >= 0;
     }
-    if (st == HS_OK) hs__lp_prepare_frames(lp, 0, lp->F, false);
-    for (int i = 0; c.made && i < n; i++)
-        if (c.made[i]) hs__lp_free_frame_problem(&c.sub[i]);
-    free(frames); free(c.sub); free(c.made); free(c.median);
+    if (committed) hs__lp_prepare_frames(lp, 0, lp->F, false); /* the caches of the new poses */
+    for (int i = 0; c.sub && i < n; i++) hs__lp_free_frame_problem(&c.sub[i]); /* made or still zeroed */
+    free(frames); free(c.sub); free(c.median);
     return st;
 }
 

@@ -43,7 +43,8 @@ typedef struct hs__fit_result {
  * median residual over HS__FIT_STUCK_FACTOR times the subject's other
  * frames' (or the default sensor's), are fitted again by the same pose stage
  * (rounds, iterations, name) from their start (d->theta0) turned about the
- * hand's axes; a start that makes the frame look like the others, or
+ * hand's axes, each start on a problem of that frame alone (on run->threads
+ * cores); a start that makes the frame look like the others, or
  * explains it clearly better than before, is kept.
  * The other frames' poses and correspondences are left as they were.
  * restarted (F, may be NULL): 1 for the frames where another start was

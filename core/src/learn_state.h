@@ -46,7 +46,8 @@ void hs__lp_free_state(hs__lp *lp);
  * with that subject's beta and the frame's pose and correspondences. lp's
  * shape unknowns (V, L, W, the scales) are shared, read-only: a stage of
  * sub may free only theta, beta and the correspondences. sub owns the rest
- * (free with hs__lp_free_frame_problem); lp must outlive it. */
+ * (free with hs__lp_free_frame_problem, which is also safe on a zeroed sub
+ * and on one whose set-up failed); lp must outlive it. */
 hs_status hs__lp_frame_problem(const hs__lp *lp, int f, hs__lp *sub);
 void hs__lp_free_frame_problem(hs__lp *sub);
 /* sub's pose and correspondences back into lp's frame f (lp's caches are

@@ -176,32 +176,52 @@ static void two_frames(const hs_model *m, const char *name, hs__frames *d) {
     }
 }
 
+/* What the solver tests set their problems up from: the three-mode model,
+ * two synthetic frames of one subject (made under `name`), the template
+ * tables and the model's limit surface. */
+typedef struct fixture {
+    hs_model *m;
+    hs__frames d;
+    hs__tables t;
+    hs_surface *surf;
+} fixture;
+
+static int fixture_open(fixture *x, const char *name) {
+    memset(x, 0, sizeof *x);
+    if (!(x->m = three_mode_model())) return 0;
+    two_frames(x->m, name, &x->d);
+    CHECK_OK(hs__tables_build(x->m, &x->t));
+    CHECK_OK(hs_surface_create(x->m, &x->surf));
+    return 1;
+}
+
+static void fixture_close(fixture *x) {
+    hs_surface_destroy(x->surf);
+    hs__tables_free(&x->t);
+    hs__frames_free(&x->d);
+    hs_model_destroy(x->m);
+}
+
 /* Both solvers from one starting point (poses alone, then poses + beta;
  * without and with the keypoint term): the same initial cost (the same
  * energy) and the same final cost (the same step rule) to 0.1 %. */
 static void test_small_solver_matches_ceres(void) {
-    hs_model *m = three_mode_model();
-    if (!m) return;
-    hs__frames d;
-    two_frames(m, "solver", &d);
-    hs__tables t;
-    CHECK_OK(hs__tables_build(m, &t));
-    hs_surface *surf = NULL;
-    CHECK_OK(hs_surface_create(m, &surf));
+    fixture x;
+    if (!fixture_open(&x, "solver")) return;
     double beta0[3] = {1, 0, 0};
     hs__lp lp;
     memset(&lp, 0, sizeof lp);
-    CHECK_OK(hs__lp_setup(&lp, m, surf, &t, &d, 3, m->basis_v, m->basis_l, m->skin_w, beta0));
-    lp.pose_prior_n = m->pose_n; /* as hs__fit_frames sets it */
-    lp.pose_prior_mean = m->pose_mean;
-    lp.pose_prior_whiten = m->pose_whiten;
+    CHECK_OK(hs__lp_setup(&lp, x.m, x.surf, &x.t, &x.d, 3, x.m->basis_v, x.m->basis_l, x.m->skin_w, beta0));
+    lp.pose_prior_n = x.m->pose_n; /* as hs__fit_frames sets it */
+    lp.pose_prior_mean = x.m->pose_mean;
+    lp.pose_prior_whiten = x.m->pose_whiten;
     lp.w_pose_learned = 8;
     CHECK_OK(hs__lp_init_correspondences(&lp, 1));
     const size_t N = lp.N, nth = (size_t)lp.F * lp.ndof;
     double *th0 = malloc(sizeof(double) * nth), *ab0 = malloc(sizeof(double) * 2 * N), b0[3];
     int32_t *face0 = malloc(sizeof(int32_t) * N);
     unsigned frees[2] = {HS__FREE_THETA | HS__FREE_CORR, HS__FREE_THETA | HS__FREE_BETA | HS__FREE_CORR};
-    CHECK(d.kp_present[0] && d.kp_present[HS_NUM_JOINTS]); /* the frames' keypoints were kept */
+    CHECK(x.d.kp_present[0] && x.d.kp_present[HS_NUM_JOINTS]); /* the frames' keypoints were kept */
     { /* the keypoint term's Jacobians against central differences (theta of
        * frame 1, beta, and the rest joints: with beta_s = (1, 0, 0), L(beta_s)
        * moves with the mean's joint block L_1 one for one) */
@@ -262,7 +282,7 @@ static void test_small_solver_matches_ceres(void) {
         if (c == 1) CHECK(lp.beta[0] == 1.0 && (lp.beta[1] != 0 || lp.beta[2] != 0));
         hs__lp_reanchor(&lp, 1);
         if (c4 == 1) { /* back to the start for the runs with keypoints */
-            memcpy(lp.theta, d.theta0, sizeof(double) * nth);
+            memcpy(lp.theta, x.d.theta0, sizeof(double) * nth);
             memcpy(lp.beta, beta0, sizeof beta0);
             hs__lp_prepare_frames(&lp, 0, lp.F, false);
             hs__lp_reanchor(&lp, 1);
@@ -273,7 +293,7 @@ static void test_small_solver_matches_ceres(void) {
         double cost[2];
         int moved[2];
         for (int walk = 0; walk < 2; walk++) {
-            memcpy(lp.theta, d.theta0, sizeof(double) * nth);
+            memcpy(lp.theta, x.d.theta0, sizeof(double) * nth);
             memcpy(lp.beta, beta0, sizeof beta0);
             hs__lp_prepare_frames(&lp, 0, lp.F, false);
             CHECK_OK(hs__lp_init_correspondences(&lp, 1));
@@ -292,10 +312,7 @@ static void test_small_solver_matches_ceres(void) {
     }
     free(th0); free(ab0); free(face0);
     hs__lp_free_state(&lp);
-    hs_surface_destroy(surf);
-    hs__tables_free(&t);
-    hs__frames_free(&d);
-    hs_model_destroy(m);
+    fixture_close(&x);
 }
 
 /* The keypoint term sum over frames of |r|^2 at the current state (from
@@ -313,22 +330,16 @@ static double keypoint_cost(hs__lp *lp) {
  * (L(beta) = L_1 + 0.8 L_2 - 0.6 L_3: L_2 after them, L_3 against);
  * without the term (w_kp = 0) the same solve does not. */
 static void test_keypoints_pull_free_joints(void) {
-    hs_model *m = three_mode_model();
-    if (!m) return;
-    hs__frames d;
-    two_frames(m, "kpjoints", &d);
-    for (int f = 0; f < d.F; f++) /* the tracker saw every joint 6 mm to the side */
-        for (int j = 0; j < HS_NUM_JOINTS; j++) d.kp[(size_t)f * 75 + 3 * j] += 0.006;
-    hs__tables t;
-    CHECK_OK(hs__tables_build(m, &t));
-    hs_surface *surf = NULL;
-    CHECK_OK(hs_surface_create(m, &surf));
+    fixture x;
+    if (!fixture_open(&x, "kpjoints")) return;
+    for (int f = 0; f < x.d.F; f++) /* the tracker saw every joint 6 mm to the side */
+        for (int j = 0; j < HS_NUM_JOINTS; j++) x.d.kp[(size_t)f * 75 + 3 * j] += 0.006;
     const double beta0[3] = {1, 0.8, -0.6};
     double dL[2][3][75], cost0[2], cost1[2];
     for (int with = 0; with < 2; with++) {
         hs__lp lp;
         memset(&lp, 0, sizeof lp);
-        CHECK_OK(hs__lp_setup(&lp, m, surf, &t, &d, 3, m->basis_v, m->basis_l, m->skin_w, beta0));
+        CHECK_OK(hs__lp_setup(&lp, x.m, x.surf, &x.t, &x.d, 3, x.m->basis_v, x.m->basis_l, x.m->skin_w, beta0));
         CHECK_OK(hs__lp_init_correspondences(&lp, 1));
         double L0[75 * 3];
         memcpy(L0, lp.L, sizeof L0);
@@ -363,10 +374,7 @@ static void test_keypoints_pull_free_joints(void) {
     CHECK(sqrt(n[1][0] / 25) > 0.001);
     /* through beta: L_2 (beta 0.8) moves with L_1, L_3 (beta -0.6) against it */
     CHECK(d12 > 0.5 * sqrt(n[1][0] * n[1][1]) && d13 < -0.5 * sqrt(n[1][0] * n[1][2]));
-    hs_surface_destroy(surf);
-    hs__tables_free(&t);
-    hs__frames_free(&d);
-    hs_model_destroy(m);
+    fixture_close(&x);
 }
 
 /* Keypoints noisier or more precise than the tuned weight's are measured
@@ -661,27 +669,21 @@ static void test_fit_restarts_stuck_frame(void) {
  * stopping differs. The subject's beta carries over, committing writes
  * only that frame, and (under ASan) the shared shape is not freed. */
 static void test_frame_problem_matches_whole(void) {
-    hs_model *m = three_mode_model();
-    if (!m) return;
-    hs__frames d;
-    two_frames(m, "framepb", &d);
-    hs__tables t;
-    CHECK_OK(hs__tables_build(m, &t));
-    hs_surface *surf = NULL;
-    CHECK_OK(hs_surface_create(m, &surf));
+    fixture x;
+    if (!fixture_open(&x, "framepb")) return;
     const double beta0[3] = {1, 0.6, -0.4};
     hs__lp lp[2];
     const unsigned pose = HS__FREE_THETA | HS__FREE_CORR;
     hs__run run = {NULL, NULL, hs__now(), 0, 1, 2, 0, 0, 0};
     for (int i = 0; i < 2; i++) {
-        CHECK_OK(hs__lp_setup(&lp[i], m, surf, &t, &d, 3, m->basis_v, m->basis_l, m->skin_w, beta0));
+        CHECK_OK(hs__lp_setup(&lp[i], x.m, x.surf, &x.t, &x.d, 3, x.m->basis_v, x.m->basis_l, x.m->skin_w, beta0));
         lp[i].w_kp = 300;
         lp[i].kp_robust = 2;
         hs__lp_enable_stencil_memo(&lp[i], (size_t)64 << 20);
         CHECK_OK(hs__lp_init_correspondences(&lp[i], 1));
     }
     const int nd = lp[0].ndof;
-    const size_t n0 = d.frame_first[1], n1 = d.N - n0;
+    const size_t n0 = x.d.frame_first[1], n1 = x.d.N - n0;
     /* the whole problem's pose stage */
     CHECK_OK(hs__lp_stage(&lp[0], pose, 3, 8, "whole", &run));
     /* frame 1 alone, started where the whole problem started */
@@ -725,10 +727,7 @@ static void test_frame_problem_matches_whole(void) {
     CHECKF(dt < 1e-4 && dr < 0.01, "frame 1: the hand moved by %.3f mm, %.4f rad", 1e3 * dt, dr);
     free(face0); free(ab0);
     for (int i = 0; i < 2; i++) hs__lp_free_state(&lp[i]);
-    hs_surface_destroy(surf);
-    hs__tables_free(&t);
-    hs__frames_free(&d);
-    hs_model_destroy(m);
+    fixture_close(&x);
 }
 
 int main(void) {
