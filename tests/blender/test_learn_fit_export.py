@@ -145,8 +145,10 @@ def test_fit_and_export(clean_scene, dataset, model_k3, tmp_path):
 
     # it imports back as a 25-bone rig
     reset_scene()
-    if not hasattr(np, "bool"):
-        np.bool = bool  # Blender 3.4's glTF importer uses np.bool (removed in numpy 1.24)
+    # Blender 3.4's glTF importer uses np.bool (removed in numpy 1.24); vars(),
+    # not hasattr(), because numpy's module __getattr__ warns about the alias
+    if "bool" not in vars(np):
+        np.bool = bool
     assert bpy.ops.import_scene.gltf(filepath=glb) == {'FINISHED'}
     arms = [o for o in bpy.data.objects if o.type == 'ARMATURE']
     assert len(arms) == 1 and len(arms[0].data.bones) == 25

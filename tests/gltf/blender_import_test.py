@@ -20,7 +20,7 @@ import sys
 
 import numpy as np
 
-if not hasattr(np, "bool"):  # Blender 3.4's importer uses np.bool (gone in numpy 1.24)
+if "bool" not in vars(np):  # Blender 3.4's importer uses np.bool (gone in numpy 1.24); vars(): no warning
     np.bool = bool
 
 import bpy  # noqa: E402

@@ -9,7 +9,7 @@ import sys
 
 import numpy as np
 
-if not hasattr(np, "bool"):
+if "bool" not in vars(np):
     np.bool = bool
 
 import bpy  # noqa: E402
