@@ -7,6 +7,7 @@
  *                     [--components 6] [--method joint|pca|template|all]
  *                     [--test-subjects 5] [--test-frames 2] [--rounds R] [--iterations I]
  *                     [--clean] [--full] [--no-forearm] [--learn-weights] [--smoothness X] [--shape-prior X]
+ *                     [--robust-scale M]
  *                     [--models MDIR] [--test-first 1000] [--oracle | --oracle-span] [--oracle-ref pca|joint]
  * Data is synthesized into DIR/train_* and DIR/test_* if not there yet.
  * --models MDIR: each learned model is saved as MDIR/<method>_k<K>.hsm, and
@@ -341,7 +342,7 @@ static void oracle(const char *data, const hs_model *ref, const hs_model *tmpl, 
 int main(int argc, char **argv) {
     const char *data = "/tmp/hs_bench_data", *method = "all", *models_dir = NULL;
     int S = 20, F = 5, N = 1000, K = 6, TS = 5, TF = 2, TFIRST = 1000, rounds = 0, iters = 0, clean = 0, full = 0, nofa = 0, learnw = 0;
-    double smooth = 0;
+    double smooth = 0, robust = 0;
     int oracle_mode = 0;
     const char *oracle_ref = "pca";
     for (int i = 1; i < argc; i++) {
@@ -367,6 +368,7 @@ int main(int argc, char **argv) {
         else if (!strcmp(argv[i], "--keypoint-outliers") && i + 1 < argc) g_kp_outliers = atoi(argv[++i]);
         else if (!strcmp(argv[i], "--fit-iterations") && i + 1 < argc) g_fit_iters = atoi(argv[++i]);
         else if (!strcmp(argv[i], "--smoothness") && i + 1 < argc) smooth = atof(argv[++i]);
+        else if (!strcmp(argv[i], "--robust-scale") && i + 1 < argc) robust = atof(argv[++i]);
         else if (!strcmp(argv[i], "--models") && i + 1 < argc) models_dir = argv[++i];
         else if (!strcmp(argv[i], "--per-frame")) g_per_frame = 1;
         else if (!strcmp(argv[i], "--oracle")) oracle_mode = 1;
@@ -415,6 +417,7 @@ int main(int argc, char **argv) {
         o.iterations = iters;
         o.learn_weights = learnw;
         o.smoothness = smooth;
+        o.robust_scale = robust; /* metres, learning's Cauchy scale (0: the default 5 mm); fits keep theirs */
         hs__run run = {progress, NULL, bench_now(), 0, 1, 2, 0, 0, 0};
         hs_model *model = NULL;
         hs__learn_report rep;

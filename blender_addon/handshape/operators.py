@@ -365,7 +365,7 @@ class HANDSHAPE_OT_learn(_LibraryOperator, bpy.types.Operator):
                             description="Shape components including the mean")
     iterations: IntProperty(name="Iterations", default=10, min=1, max=1000)
     rounds: IntProperty(name="Rounds", default=1, min=1, max=100)
-    robust_scale: FloatProperty(name="Robust scale (m)", default=0.005, min=0.0001, max=1.0,
+    robust_scale: FloatProperty(name="Robust scale (m)", default=0.0025, min=0.0001, max=1.0,
                                 precision=4, unit='LENGTH')
     max_points: IntProperty(name="Points per frame", default=1000, min=10, max=100000)
     threads: IntProperty(name="Threads", default=2, min=1, max=64)

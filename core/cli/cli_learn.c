@@ -22,7 +22,7 @@ static void help(FILE *f) {
             "  --points N        points per frame after preprocessing (default 1000)\n"
             "  --iterations I    solver iterations per round (default 10)\n"
             "  --rounds R        rounds of the joint fit, re-anchoring between (default 1)\n"
-            "  --robust-scale M  scale of the robust kernel, metres (default 0.005)\n"
+            "  --robust-scale M  scale of the robust kernel, metres (default 0.0025)\n"
             "  --learn-weights   learn the skinning weights too (default: the template's)\n"
             "  --smoothness X    scale of the shape regularizers (default: from the scans'\n"
             "                    noise, 1 for a Kinect-class sensor)\n"

@@ -32,7 +32,10 @@ static int options_defaults(const hs_learn_options *in, hs_learn_options *o) {
     if (o->max_points == 0) o->max_points = 1000;
     if (o->iterations == 0) o->iterations = 10;
     if (o->rounds == 0) o->rounds = 1; /* the joint stage stopped early generalizes better (docs/learning.md) */
-    if (o->robust_scale == 0) o->robust_scale = 0.005;
+    /* 2.5 mm, about twice the default sensor's axial noise: at 5 mm the
+     * learned shapes followed the noise and flying points more (validation
+     * subjects, joint model 1.343 -> 1.310 mm, docs/learning.md) */
+    if (o->robust_scale == 0) o->robust_scale = 0.0025;
     if (o->threads == 0) o->threads = 2;
     const int auto_smooth = o->smoothness == 0;
     if (auto_smooth) o->smoothness = 1;

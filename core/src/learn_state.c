@@ -17,7 +17,9 @@ void hs__lp_default_weights(hs__lp *lp) {
      * regularizer weight of 1000 makes 1 mm of its quantity cost as much as
      * 1 mm of one data point's residual. */
     lp->w_data = 1000.0;
-    lp->robust_scale = 0.005;   /* Cauchy kernel at 5 mm: forearm and flying points barely pull */
+    /* Cauchy kernel at 5 mm in fits (learning sets its own, hs_learn_options):
+     * forearm and flying points barely pull */
+    lp->robust_scale = 0.005;
     lp->trim_boundary = 1;      /* points beyond the wrist opening weigh nothing (learn_problem.h) */
     /* shape regularizers: tuned on the synthetic benchmark (10 subjects x
      * 3 frames, held-out subjects): 10x weaker or 3x stronger generalized worse */
