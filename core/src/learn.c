@@ -71,6 +71,15 @@ static hs_status check_options(const hs_learn_options *o, const char *fn) {
 #define HS__LEARN_NOISE_RERUN 1.5
 #define HS__LEARN_NOISE_MAX 16.0
 
+/* The first pass (stage 1 and the first subject completions) runs with the
+ * robust kernel this many times wider than robust_scale; the completions
+ * after re-posing and the joint stage use robust_scale itself. Why: from
+ * the template's start, real shape differences look like outliers to a
+ * tight kernel (docs/learning.md, "The robust kernel"). */
+#ifndef HS__LEARN_WIDE_KERNEL
+#define HS__LEARN_WIDE_KERNEL 2.0
+#endif
+
 /* A view of one subject's frames (they are contiguous in d). */
 typedef struct subject_view {
     hs__frames d;
@@ -441,6 +450,8 @@ hs_status hs__learn_frames(const hs_model *tmpl, const hs__frames *d, const hs_l
     hs_learn_options o;
     const int auto_smooth = options_defaults(opt, &o);
     HS_TRY(check_options(&o, "hs_learn"));
+    hs_learn_options o_wide = o; /* the first pass's: a wider kernel (HS__LEARN_WIDE_KERNEL) */
+    o_wide.robust_scale *= HS__LEARN_WIDE_KERNEL;
     if (rep) memset(rep, 0, sizeof *rep);
     char meta[512];
     const char *mname = o.method == HS_LEARN_JOINT ? "joint" : o.method == HS_LEARN_PCA ? "pca" : "template";
@@ -481,7 +492,7 @@ hs_status hs__learn_frames(const hs_model *tmpl, const hs__frames *d, const hs_l
         free(V2);
         if (st != HS_OK) goto done;
     }
-    lp0.robust_scale = o.robust_scale;
+    lp0.robust_scale = o_wide.robust_scale;
     lp0.w_beta = 1.0; /* a size prior of +-100 %: the data decides */
     /* the sidecars' keypoints weigh in from the start, as in fits: under the
      * template's generic pose prior they keep the fingers the surface data
@@ -514,7 +525,8 @@ hs_status hs__learn_frames(const hs_model *tmpl, const hs__frames *d, const hs_l
     memcpy(ab, lp0.ab, sizeof(double) * 2 * d->N);
     for (int q = 0; q < S; q++) scale[q] = 1.0 + lp0.beta[(size_t)q * 2 + 1];
     double residual = 0;
-    if ((st = complete_subjects(tmpl, surf, &t, d, &o, scale, theta, face, ab, X, HS__FREE_THETA, w_kp, run, &residual)) !=
+    if ((st = complete_subjects(tmpl, surf, &t, d, &o_wide, scale, theta, face, ab, X, HS__FREE_THETA, w_kp, run,
+                                &residual)) !=
         HS_OK)
         goto done;
     /* 2b. regularization for the data's noise. The shape weights were tuned
@@ -529,11 +541,13 @@ hs_status hs__learn_frames(const hs_model *tmpl, const hs__frames *d, const hs_l
     const double ratio = residual / HS__LEARN_REF_RESIDUAL;
     if (auto_smooth && ratio * ratio > HS__LEARN_NOISE_RERUN) {
         o.smoothness *= ratio * ratio > HS__LEARN_NOISE_MAX ? HS__LEARN_NOISE_MAX : ratio * ratio;
+        o_wide.smoothness = o.smoothness;
         run->num_stages += S;
         memcpy(theta, lp0.theta, sizeof(double) * (size_t)d->F * nd);
         memcpy(face, lp0.face, sizeof(int32_t) * d->N);
         memcpy(ab, lp0.ab, sizeof(double) * 2 * d->N);
-        if ((st = complete_subjects(tmpl, surf, &t, d, &o, scale, theta, face, ab, X, HS__FREE_THETA, w_kp, run, NULL)) !=
+        if ((st = complete_subjects(tmpl, surf, &t, d, &o_wide, scale, theta, face, ab, X, HS__FREE_THETA, w_kp, run,
+                                    NULL)) !=
             HS_OK)
             goto done;
     }
