@@ -739,7 +739,8 @@ typedef struct hs_learn_options {
     int max_points;      /* points per frame after preprocessing (0: 1000) */
     int iterations;      /* Levenberg-Marquardt iterations per round (0: 10) */
     int rounds;          /* rounds of the joint stage, correspondences re-anchored between (0: 1) */
-    double robust_scale; /* metres: scale of the Cauchy kernel on point distances (0: 0.0025) */
+    double robust_scale; /* metres: scale of the Cauchy kernel on point distances (0: 0.0025);
+                            the first pass, from the template, runs at twice it */
     int learn_weights;   /* 1: learn the skinning weights too (0: keep the template's; on the
                             synthetic benchmark learning them generalized worse, docs/learning.md) */
     double smoothness;   /* multiplies the weights of the shape regularizers; 0: chosen from
