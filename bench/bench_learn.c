@@ -417,7 +417,7 @@ int main(int argc, char **argv) {
         o.iterations = iters;
         o.learn_weights = learnw;
         o.smoothness = smooth;
-        o.robust_scale = robust; /* metres, learning's Cauchy scale (0: the default 5 mm); fits keep theirs */
+        o.robust_scale = robust; /* metres, learning's Cauchy scale (0: the library's default); fits keep theirs */
         hs__run run = {progress, NULL, bench_now(), 0, 1, 2, 0, 0, 0};
         hs_model *model = NULL;
         hs__learn_report rep;

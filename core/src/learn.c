@@ -250,6 +250,7 @@ typedef struct complete_ctx {
     int32_t *face;
     unsigned pose_free;
     double w_kp;    /* the keypoints' weight (keypoint_weight_factor) */
+    double robust_scale; /* the data term's Cauchy scale (the first pass's is wider) */
     double *median; /* S: each subject's median point residual, or NULL: not wanted */
 } complete_ctx;
 
@@ -272,7 +273,7 @@ static hs_status complete_one(void *user, int s, hs__run *run) {
     }
     free(Vs);
     if (st == HS_OK) {
-        ls.robust_scale = c->o->robust_scale;
+        ls.robust_scale = c->robust_scale;
         ls.w_lap *= c->o->smoothness;
         ls.w_kp = c->w_kp; /* evidence of the subject's joints (why: at the joint fit) */
         ls.kp_robust = HS__LEARN_KP_ROBUST;
@@ -301,11 +302,11 @@ static hs_status complete_one(void *user, int s, hs__run *run) {
 static hs_status complete_subjects(const hs_model *tmpl, hs_surface *surf, const hs__tables *t,
                                    const hs__frames *d, const hs_learn_options *o, const double *scale,
                                    double *theta, int32_t *face, double *ab, double *X, unsigned pose_free,
-                                   double w_kp, hs__run *run, double *residual) {
+                                   double w_kp, double robust_scale, hs__run *run, double *residual) {
     const int S = d->S;
     double *median = NULL;
     if (residual && !(median = hs__calloc((size_t)S, sizeof(double), "subject residuals"))) return HS_ERR_NO_MEMORY;
-    complete_ctx c = {tmpl, surf, t, d, o, scale, theta, ab, X, face, pose_free, w_kp, median};
+    complete_ctx c = {tmpl, surf, t, d, o, scale, theta, ab, X, face, pose_free, w_kp, robust_scale, median};
     hs_status st = hs__run_jobs(S, 1, complete_one, &c, run);
     if (residual) {
         double sum = 0;
@@ -450,8 +451,7 @@ hs_status hs__learn_frames(const hs_model *tmpl, const hs__frames *d, const hs_l
     hs_learn_options o;
     const int auto_smooth = options_defaults(opt, &o);
     HS_TRY(check_options(&o, "hs_learn"));
-    hs_learn_options o_wide = o; /* the first pass's: a wider kernel (HS__LEARN_WIDE_KERNEL) */
-    o_wide.robust_scale *= HS__LEARN_WIDE_KERNEL;
+    const double wide_scale = HS__LEARN_WIDE_KERNEL * o.robust_scale; /* the first pass's kernel */
     if (rep) memset(rep, 0, sizeof *rep);
     char meta[512];
     const char *mname = o.method == HS_LEARN_JOINT ? "joint" : o.method == HS_LEARN_PCA ? "pca" : "template";
@@ -492,7 +492,7 @@ hs_status hs__learn_frames(const hs_model *tmpl, const hs__frames *d, const hs_l
         free(V2);
         if (st != HS_OK) goto done;
     }
-    lp0.robust_scale = o_wide.robust_scale;
+    lp0.robust_scale = wide_scale;
     lp0.w_beta = 1.0; /* a size prior of +-100 %: the data decides */
     /* the sidecars' keypoints weigh in from the start, as in fits: under the
      * template's generic pose prior they keep the fingers the surface data
@@ -525,8 +525,8 @@ hs_status hs__learn_frames(const hs_model *tmpl, const hs__frames *d, const hs_l
     memcpy(ab, lp0.ab, sizeof(double) * 2 * d->N);
     for (int q = 0; q < S; q++) scale[q] = 1.0 + lp0.beta[(size_t)q * 2 + 1];
     double residual = 0;
-    if ((st = complete_subjects(tmpl, surf, &t, d, &o_wide, scale, theta, face, ab, X, HS__FREE_THETA, w_kp, run,
-                                &residual)) !=
+    if ((st = complete_subjects(tmpl, surf, &t, d, &o, scale, theta, face, ab, X, HS__FREE_THETA, w_kp, wide_scale,
+                                run, &residual)) !=
         HS_OK)
         goto done;
     /* 2b. regularization for the data's noise. The shape weights were tuned
@@ -541,13 +541,12 @@ hs_status hs__learn_frames(const hs_model *tmpl, const hs__frames *d, const hs_l
     const double ratio = residual / HS__LEARN_REF_RESIDUAL;
     if (auto_smooth && ratio * ratio > HS__LEARN_NOISE_RERUN) {
         o.smoothness *= ratio * ratio > HS__LEARN_NOISE_MAX ? HS__LEARN_NOISE_MAX : ratio * ratio;
-        o_wide.smoothness = o.smoothness;
         run->num_stages += S;
         memcpy(theta, lp0.theta, sizeof(double) * (size_t)d->F * nd);
         memcpy(face, lp0.face, sizeof(int32_t) * d->N);
         memcpy(ab, lp0.ab, sizeof(double) * 2 * d->N);
-        if ((st = complete_subjects(tmpl, surf, &t, d, &o_wide, scale, theta, face, ab, X, HS__FREE_THETA, w_kp, run,
-                                    NULL)) !=
+        if ((st = complete_subjects(tmpl, surf, &t, d, &o, scale, theta, face, ab, X, HS__FREE_THETA, w_kp,
+                                    wide_scale, run, NULL)) !=
             HS_OK)
             goto done;
     }
@@ -564,7 +563,9 @@ hs_status hs__learn_frames(const hs_model *tmpl, const hs__frames *d, const hs_l
     for (int pass = 0; pass < HS__LEARN_REPOSE_PASSES; pass++)
         if ((st = repose_frames(tmpl, K, Vb, Lb, beta, d, theta, run)) != HS_OK) goto done;
     if (HS__LEARN_REPOSE_PASSES > 0) {
-        if ((st = complete_subjects(tmpl, surf, &t, d, &o, scale, theta, face, ab, X, 0, w_kp, run, NULL)) != HS_OK) goto done;
+        if ((st = complete_subjects(tmpl, surf, &t, d, &o, scale, theta, face, ab, X, 0, w_kp, o.robust_scale, run,
+                                    NULL)) != HS_OK)
+            goto done;
         if ((st = pca_basis(S, nv, X, K, basis, beta, Vb, Lb)) != HS_OK) goto done;
         run->stage_index++;
     }
