@@ -217,7 +217,9 @@ static double keypoint_weight_factor(hs__lp *lp) {
  * set under an earlier schedule (before re-posing and the learned pose
  * prior). The bones' per-subject argument (sqrt(S), ~4.5 here) is the x4.5
  * row: the modes need less smoothing than each subject's free shape. */
+#ifndef HS__JOINT_SHAPE_WEIGHT
 #define HS__JOINT_SHAPE_WEIGHT 2.0
+#endif
 
 /* PCA of the subjects' shapes X (S x D, D = 3 nv + 75) into the model
  * layout: V (K x 3nv) and L (K x 75) from the PCA basis (K x D scratch),
@@ -621,7 +623,10 @@ hs_status hs__learn_frames(const hs_model *tmpl, const hs__frames *d, const hs_l
         memcpy(lp.face, face, sizeof(int32_t) * d->N);
         memcpy(lp.ab, ab, sizeof(double) * 2 * d->N);
         unsigned fr = HS__FREE_THETA | HS__FREE_BETA | HS__FREE_BASIS | HS__FREE_JOINTS | HS__FREE_CORR;
-        if (o.learn_weights) fr |= HS__FREE_WEIGHTS;
+        if (o.learn_weights) {
+            fr |= HS__FREE_WEIGHTS;
+            lp.normalize_w = 1; /* posed as the model will store them */
+        }
         /* poses held by the pose prior learned so far (the re-posed frames'):
          * with the generic one the free basis absorbs pose again (training
          * poses 3.9 -> 4.9 deg from the truth; held: 3.9 deg; held-out

@@ -19,7 +19,9 @@ typedef struct hs__learn_report {
 } hs__learn_report;
 
 /* Re-posing passes after the first PCA (repose_frames in learn.c). */
+#ifndef HS__LEARN_REPOSE_PASSES
 #define HS__LEARN_REPOSE_PASSES 2
+#endif
 
 hs_status hs__learn_frames(const hs_model *tmpl, const hs__frames *d, const hs_learn_options *opt, hs__run *run,
                            hs_model **out, hs__learn_report *rep);

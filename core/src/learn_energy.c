@@ -80,6 +80,18 @@ static inline void neutral_vertex(const hs__lp *lp, const double *b, int i, doub
     }
 }
 
+/* vertex i's skin weights as the frames are posed with them: lp->W's, or
+ * with normalize_w divided by their sum into wn (slot 0 alone if they sum
+ * to 0, as make_model stores them) */
+static inline const double *skin_weights(const hs__lp *lp, int i, double *wn) {
+    const double *w = &lp->W[HS_MAX_INFLUENCES * i];
+    if (!lp->normalize_w) return w;
+    double sum = 0;
+    for (int s = 0; s < HS_MAX_INFLUENCES; s++) sum += w[s];
+    for (int s = 0; s < HS_MAX_INFLUENCES; s++) wn[s] = sum > 0 ? w[s] / sum : (s == 0);
+    return wn;
+}
+
 void hs__lp_prepare_frames(hs__lp *lp, int f0, int f1, bool jacobians) {
     const hs_model *m = lp->model;
     const int K = lp->K, nd = lp->ndof;
@@ -106,7 +118,8 @@ void hs__lp_prepare_frames(hs__lp *lp, int f0, int f1, bool jacobians) {
         /* -[.]x J_l for the global rotation columns */
         for (int i = 0; i < lp->nv; i++) {
             const int32_t *js = &m->skin_j[HS_MAX_INFLUENCES * i];
-            const double *ws = &lp->W[HS_MAX_INFLUENCES * i];
+            double wn[HS_MAX_INFLUENCES];
+            const double *ws = skin_weights(lp, i, wn);
             double x[3], S[HS_MAX_INFLUENCES][3], p[3] = {0, 0, 0}, Mi[9] = {0};
             neutral_vertex(lp, b, i, x);
             for (int s = 0; s < HS_MAX_INFLUENCES; s++) {
@@ -325,8 +338,18 @@ void hs__lp_data_residual(const hs__lp *lp, size_t n, const double *ab, const in
         for (int q = 0; q < count; q++) {
             if (!J_W[q]) continue;
             const double *Sq = &c->Sx[12 * idx[q]];
+            if (!lp->normalize_w) {
+                for (int rr = 0; rr < 3; rr++)
+                    for (int s = 0; s < HS_MAX_INFLUENCES; s++) J_W[q][rr * 4 + s] = -pw * w[q] * Sq[3 * s + rr];
+                continue;
+            }
+            /* P = sum_s w_s S_s / sum_s w_s: dP/dw_s = (S_s - P) / sum_s w_s */
+            const double *Wq = &lp->W[HS_MAX_INFLUENCES * (size_t)idx[q]], *Pq = &c->P[3 * (size_t)idx[q]];
+            double sum = 0;
+            for (int s = 0; s < HS_MAX_INFLUENCES; s++) sum += Wq[s];
+            const double g = sum > 0 ? -pw * w[q] / sum : 0.0;
             for (int rr = 0; rr < 3; rr++)
-                for (int s = 0; s < HS_MAX_INFLUENCES; s++) J_W[q][rr * 4 + s] = -pw * w[q] * Sq[3 * s + rr];
+                for (int s = 0; s < HS_MAX_INFLUENCES; s++) J_W[q][rr * 4 + s] = g * (Sq[3 * s + rr] - Pq[rr]);
         }
 }
 

@@ -129,6 +129,12 @@ typedef struct hs__lp {
      * asked for: dP/dL (for the L and beta Jacobians) and S_j(x) (for the
      * skin weights). 1 after set-up; the solver narrows them per stage. */
     int need_dL, need_sx;
+    /* 1: frames are posed with each vertex's weights divided by their sum,
+     * as the model stores them (make_model, learn.c). Set where the weights
+     * are free: a soft sum-to-one term alone let learning trade a few per
+     * cent of sum for data (a vertex skinned to 0.97 is drawn 3 % towards
+     * the origin), which the model's renormalized weights then undid. */
+    int normalize_w;
     /* sampling density of the k-d tree that starts the correspondences
      * (hs_closest_create: density^2 samples per face; 0: 4). Walking
      * refines them anyway, so fits (few frames, time-critical) use 1. */

@@ -12,6 +12,12 @@
 #include <stdlib.h>
 #include <string.h>
 
+/* The skin weights' pull to the template's, per unit of weight in metres:
+ * 0.1 makes a 0.1 change cost 10 mm of a data point's residual. */
+#ifndef HS__W_SKIN_TEMPLATE
+#define HS__W_SKIN_TEMPLATE 0.1
+#endif
+
 void hs__lp_default_weights(hs__lp *lp) {
     /* Residuals are scaled to millimetres (w_data = 1000 per metre): a
      * regularizer weight of 1000 makes 1 mm of its quantity cost as much as
@@ -33,7 +39,7 @@ void hs__lp_default_weights(hs__lp *lp) {
     lp->w_pose = 3.0;           /* a weak prior towards mid-range */
     lp->w_wsum = 1000.0 * 0.1;
     lp->w_wsmooth = 1000.0 * 0.2; /* weights change slowly over the skin */
-    lp->w_wtmpl = 1000.0 * 0.1;   /* and stay near the template's: a 0.1 change costs 10 mm */
+    lp->w_wtmpl = 1000.0 * HS__W_SKIN_TEMPLATE; /* and stay near the template's */
 }
 
 void hs__lp_free_state(hs__lp *lp) {

@@ -52,7 +52,11 @@ static void make_frames(const hs_model *m, const hs_surface *surf, int S, int F_
 
 /* Every Jacobian block of the data residual against central differences of
  * the residual in that block's unknowns. */
-static void test_data_jacobians(void) {
+/* The data term's analytic Jacobians against central differences. With
+ * normalize (learning with free skin weights) the frames are posed with
+ * each vertex's weights divided by their sum, and the weights are perturbed
+ * so that they do not sum to one. */
+static void check_data_jacobians(int normalize) {
     hs_model *m = NULL;
     CHECK_OK(hs_model_create_template(&m));
     hs_surface *surf = NULL;
@@ -71,8 +75,12 @@ static void test_data_jacobians(void) {
     for (int i = 75; i < 3 * 75; i++) L[i] = 0.004 * (tu_uniform(&rng) - 0.5);
     double *W = malloc(sizeof(double) * 4 * m->nv);
     memcpy(W, m->skin_w, sizeof(double) * 4 * m->nv);
+    if (normalize)
+        for (int i = 0; i < 4 * m->nv; i++)
+            if (W[i] > 0) W[i] *= 0.9 + 0.2 * tu_uniform(&rng);
     hs__lp lp;
     CHECK_OK(hs__lp_setup(&lp, m, surf, &t, &d, K, V, L, W, beta));
+    lp.normalize_w = normalize;
     CHECK_OK(hs__lp_init_correspondences(&lp, 1));
     double worst = 0;
     for (size_t n = 0; n < lp.N; n += 7) {
@@ -122,13 +130,19 @@ static void test_data_jacobians(void) {
         for (int c = 0; c < count; c++) { free(JV[c]); free(JW[c]); }
         for (int q = 0; q < nj; q++) free(JL[q]);
     }
-    fprintf(stderr, "  data term: worst relative Jacobian error %.3g (residuals in mm)\n", worst);
+    fprintf(stderr, "  data term%s: worst relative Jacobian error %.3g (residuals in mm)\n",
+            normalize ? ", skin weights normalized" : "", worst);
     hs__lp_free_state(&lp);
     hs__tables_free(&t);
     hs__frames_free(&d);
     free(V); free(W);
     hs_surface_destroy(surf);
     hs_model_destroy(m);
+}
+
+static void test_data_jacobians(void) {
+    check_data_jacobians(0);
+    check_data_jacobians(1);
 }
 
 /* Pose fitting alone recovers the poses of frames sampled on the template. */
