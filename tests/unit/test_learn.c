@@ -361,6 +361,74 @@ static void test_learn_end_to_end(void) {
     tu_rm_rf(tmp_root);
 }
 
+/* Learning the skin weights too (learn_weights): the model stores them as
+ * an exact partition of unity, and the training frames posed by the saved
+ * model, with learning's own beta and poses, are explained as well as
+ * learning said they were (it once optimized weights that did not sum to
+ * one, which the model's renormalization then undid). */
+static void test_learn_skin_weights(void) {
+    hs_model *tmpl = NULL;
+    CHECK_OK(hs_model_create_template(&tmpl));
+    hs_surface *surf = NULL;
+    CHECK_OK(hs_surface_create(tmpl, &surf));
+    hs__frames d;
+    make_frames(tmpl, surf, 4, 2, 1500, 0.15, 21, &d);
+    hs_learn_options lo;
+    memset(&lo, 0, sizeof lo);
+    lo.size = sizeof lo;
+    lo.components = 2;
+    lo.iterations = 6;
+    lo.learn_weights = 1;
+    hs__run run = {NULL, NULL, hs__now(), 0, 1, 2, 0, 0, 0};
+    hs_model *learned = NULL;
+    hs__learn_report rep;
+    memset(&rep, 0, sizeof rep);
+    CHECK_OK(hs__learn_frames(tmpl, &d, &lo, &run, &learned, &rep));
+    if (learned && rep.theta && rep.beta) {
+        double worst_sum = 0, changed = 0;
+        int negative = 0;
+        for (int i = 0; i < learned->nv; i++) {
+            double sum = 0;
+            for (int s = 0; s < HS_MAX_INFLUENCES; s++) {
+                const double w = learned->skin_w[HS_MAX_INFLUENCES * i + s];
+                negative += w < 0;
+                sum += w;
+                changed = fmax(changed, fabs(w - tmpl->skin_w[HS_MAX_INFLUENCES * i + s]));
+            }
+            worst_sum = fmax(worst_sum, fabs(sum - 1));
+        }
+        fprintf(stderr, "  learned skin weights: largest change %.3f, worst |sum - 1| %.2g\n", changed, worst_sum);
+        CHECK(negative == 0);
+        CHECKF(worst_sum < 1e-12, "skin weights sum to 1 within %.3g", worst_sum);
+        CHECKF(changed > 1e-4, "the skin weights did not move (largest change %.3g)", changed);
+        /* the saved model posed with learning's beta and poses */
+        hs__tables t;
+        CHECK_OK(hs__tables_build(learned, &t));
+        hs_surface *ls = NULL;
+        CHECK_OK(hs_surface_create(learned, &ls));
+        hs__lp lp;
+        CHECK_OK(hs__lp_setup(&lp, learned, ls, &t, &d, learned->K, learned->basis_v, learned->basis_l,
+                              learned->skin_w, rep.beta));
+        memcpy(lp.theta, rep.theta, sizeof(double) * (size_t)d.F * learned->ndof);
+        CHECK_OK(hs__lp_init_correspondences(&lp, 1));
+        double mean, median, p95;
+        hs__lp_point_errors(&lp, &mean, &median, &p95);
+        fprintf(stderr, "  training points: %.4f mm as learned, %.4f mm posed by the saved model\n",
+                1e3 * rep.train_error, 1e3 * mean);
+        CHECKF(mean <= 1.01 * rep.train_error + 1e-6, "the saved model explains the training points %.4f mm, learning "
+               "said %.4f mm", 1e3 * mean, 1e3 * rep.train_error);
+        hs__lp_free_state(&lp);
+        hs_surface_destroy(ls);
+        hs__tables_free(&t);
+    }
+    free(rep.theta);
+    free(rep.beta);
+    hs_model_destroy(learned);
+    hs__frames_free(&d);
+    hs_surface_destroy(surf);
+    hs_model_destroy(tmpl);
+}
+
 /* Bad arguments and options of the public hs_learn are refused, with a
  * message, before any work. */
 static void test_learn_arguments(void) {
@@ -518,6 +586,7 @@ int main(void) {
     RUN(test_boundary_trim);
     RUN(test_fit_template_frames);
     RUN(test_learn_end_to_end);
+    RUN(test_learn_skin_weights);
     RUN(test_learn_noise_adaptive);
     RUN(test_learn_deterministic);
     return test_summary();
