@@ -12,10 +12,14 @@
 #include <stdlib.h>
 #include <string.h>
 
-/* The skin weights' pull to the template's, per unit of weight in metres:
- * 0.1 makes a 0.1 change cost 10 mm of a data point's residual. */
+/* The skin weights' pull to the template's (learn_weights), per unit of
+ * weight in metres: 1 makes a change of 0.1 cost as much as 100 mm of one
+ * data point's residual. Standard problem, held out 3000-3019 / 5000-5039,
+ * posed mm: 0.1 / 0.3 / 1 / 3: 1.509 / 1.497, 1.393 / 1.387, 1.373 /
+ * 1.322, 1.364 / 1.331; the template's weights, not learned: 1.326 / 1.331
+ * (docs/learning.md, "Skin weights"). */
 #ifndef HS__W_SKIN_TEMPLATE
-#define HS__W_SKIN_TEMPLATE 0.1
+#define HS__W_SKIN_TEMPLATE 1.0
 #endif
 
 void hs__lp_default_weights(hs__lp *lp) {
