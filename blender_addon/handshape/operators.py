@@ -368,6 +368,9 @@ class HANDSHAPE_OT_learn(_LibraryOperator, bpy.types.Operator):
     robust_scale: FloatProperty(name="Robust scale (m)", default=0.0025, min=0.0001, max=1.0,
                                 precision=4, unit='LENGTH')
     max_points: IntProperty(name="Points per frame", default=1000, min=10, max=100000)
+    learn_weights: BoolProperty(name="Learn skin weights", default=False,
+                                description="Learn the skinning weights too, held near the template's "
+                                            "(default: keep the template's)")
     threads: IntProperty(name="Threads", default=2, min=1, max=64)
     filepath: StringProperty(name="Output", subtype='FILE_PATH', default="",
                              description="Where to save the model (empty: the panel's setting)")
@@ -401,7 +404,8 @@ class HANDSHAPE_OT_learn(_LibraryOperator, bpy.types.Operator):
         self._job = dict(folder=self.folder, out_path=self.out_path, progress=self.progress,
                          options=dict(components=self.components, iterations=self.iterations,
                                       rounds=self.rounds, robust_scale=self.robust_scale,
-                                      max_points=self.max_points, threads=self.threads))
+                                      max_points=self.max_points, learn_weights=self.learn_weights,
+                                      threads=self.threads))
         self._outcome = {}
 
     def _run(self, background=False):

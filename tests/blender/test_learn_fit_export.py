@@ -49,6 +49,22 @@ def test_learn_blocking_end_to_end(clean_scene, dataset, tmp_path):
     assert [k.name for k in scene_build.mode_keys(hand)] == ["mode_2", "mode_3"]
 
 
+def test_learn_skin_weights_option(clean_scene, dataset, tmp_path):
+    """'Learn skin weights' reaches the library: the saved model's weights moved
+    off the template's and still sum to one per vertex."""
+    _import(dataset)
+    out = str(tmp_path / "learned_weights.hsm")
+    res, err = call_op(bpy.ops.handshape.learn, components=3, iterations=2, rounds=1,
+                       max_points=150, learn_weights=True, build_hand=False, filepath=out)
+    assert res == {'FINISHED'}, err
+    with binding.Model.load(out) as m, binding.Model.template() as t:
+        joints, w = m.skinning()
+        tjoints, tw = t.skinning()
+    assert np.array_equal(joints, tjoints)  # the template's joint slots
+    assert np.all(w >= 0) and np.allclose(w.sum(axis=1), 1.0, atol=1e-12)
+    assert np.abs(w - tw).max() > 1e-4
+
+
 def test_learning_state_not_restored_from_file(clean_scene, tmp_path):
     """A .blend saved while learning ran: after loading it no job runs, so the panels
     are back to their normal layout and Learn is available again."""
