@@ -7,7 +7,7 @@
  *                     [--components 6] [--method joint|pca|template|all]
  *                     [--test-subjects 5] [--test-frames 2] [--rounds R] [--iterations I]
  *                     [--clean] [--full] [--no-forearm] [--learn-weights] [--smoothness X] [--shape-prior X]
- *                     [--robust-scale M]
+ *                     [--robust-scale M] [--skin-smoothing P]
  *                     [--models MDIR] [--test-first 1000] [--oracle | --oracle-span] [--oracle-ref pca|joint]
  * Data is synthesized into DIR/train_* and DIR/test_* if not there yet.
  * --models MDIR: each learned model is saved as MDIR/<method>_k<K>.hsm, and
@@ -41,6 +41,7 @@ static int exists(const char *p) {
 
 static double g_noise = 0, g_kp_noise = 0; /* --noise, --keypoint-noise of the synthesized data (0: defaults) */
 static int g_kp_outliers = 0;                /* --keypoint-outliers: percent of gross keypoint errors */
+static int g_skin_smoothing = 0;             /* --skin-smoothing: passes over the true hands' skin weights */
 static int g_per_frame = 0;                  /* --per-frame: a FRAME line per fitted test frame */
 
 static void synth(const char *dir, int subjects, int frames, int first, int clean, int full, int no_forearm) {
@@ -58,6 +59,7 @@ static void synth(const char *dir, int subjects, int frames, int first, int clea
     o.depth_noise = g_noise;
     o.keypoint_noise = g_kp_noise;
     o.keypoint_outlier_percent = g_kp_outliers;
+    o.skin_smoothing = g_skin_smoothing;
     double t0 = bench_now();
     if (hs_synth_dataset(dir, &o, NULL, NULL) != HS_OK) {
         fprintf(stderr, "synth %s: %s\n", dir, hs_last_error());
@@ -366,6 +368,7 @@ int main(int argc, char **argv) {
         else if (!strcmp(argv[i], "--noise") && i + 1 < argc) g_noise = atof(argv[++i]);
         else if (!strcmp(argv[i], "--keypoint-noise") && i + 1 < argc) g_kp_noise = atof(argv[++i]);
         else if (!strcmp(argv[i], "--keypoint-outliers") && i + 1 < argc) g_kp_outliers = atoi(argv[++i]);
+        else if (!strcmp(argv[i], "--skin-smoothing") && i + 1 < argc) g_skin_smoothing = atoi(argv[++i]);
         else if (!strcmp(argv[i], "--fit-iterations") && i + 1 < argc) g_fit_iters = atoi(argv[++i]);
         else if (!strcmp(argv[i], "--smoothness") && i + 1 < argc) smooth = atof(argv[++i]);
         else if (!strcmp(argv[i], "--robust-scale") && i + 1 < argc) robust = atof(argv[++i]);
@@ -384,6 +387,7 @@ int main(int argc, char **argv) {
     if (g_noise > 0) { snprintf(part, sizeof part, "_n%g", g_noise); strcat(tag, part); }
     if (g_kp_noise != 0) { snprintf(part, sizeof part, "_kp%g", g_kp_noise); strcat(tag, part); }
     if (g_kp_outliers != 0) { snprintf(part, sizeof part, "_kpo%d", g_kp_outliers); strcat(tag, part); }
+    if (g_skin_smoothing != 0) { snprintf(part, sizeof part, "_skin%d", g_skin_smoothing); strcat(tag, part); }
     snprintf(train, sizeof train, "%s/train_s%d_f%d%s%s%s", data, S, F, clean ? "_clean" : "", full ? "_full" : "", tag);
     char first_tag[32] = "";
     if (TFIRST != 1000) snprintf(first_tag, sizeof first_tag, "_from%d", TFIRST); /* e.g. a validation set */

@@ -17,7 +17,7 @@ int main(void) {
     hs__template_data t = {0};
     hs__synth_dense d;
     hs_model *m = NULL;
-    if (hs__template_build(&t) || hs__synth_dense_build(&t, 2, &d) || hs_model_create_template(&m)) {
+    if (hs__template_build(&t) || hs__synth_dense_build(&t, 2, 0, &d) || hs_model_create_template(&m)) {
         fprintf(stderr, "setup failed: %s\n", hs_last_error());
         return 1;
     }

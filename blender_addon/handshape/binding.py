@@ -119,7 +119,8 @@ class hs_synth_options(ctypes.Structure):
                 ("clean", ctypes.c_int), ("full_visibility", ctypes.c_int),
                 ("full_points", ctypes.c_int), ("left_fraction_percent", ctypes.c_int),
                 ("first_subject", ctypes.c_int), ("no_forearm", ctypes.c_int),
-                ("no_wall", ctypes.c_int), ("keypoint_outlier_percent", ctypes.c_int)]
+                ("no_wall", ctypes.c_int), ("keypoint_outlier_percent", ctypes.c_int),
+                ("skin_smoothing", ctypes.c_int)]
 
 
 def _options(cls, **kw):

@@ -15,7 +15,7 @@ static void help(FILE *f) {
     fprintf(f,
             "usage: handshape synth OUT_FOLDER [--subjects N] [--frames F] [--seed S] [--clean] [--full]\n"
             "                       [--noise X] [--keypoint-noise M] [--keypoint-outliers P]\n"
-            "                       [--first-subject I] [--left P]\n"
+            "                       [--first-subject I] [--left P] [--skin-smoothing P]\n"
             "                       [--no-forearm] [--no-wall]\n\n"
             "Writes a synthetic dataset: OUT_FOLDER/subject_XXX/frame_YY.json + .png (16-bit depth, mm)\n"
             "with ground truth (true pose, keypoints, the posed true surface frame_YY_true.ply, the\n"
@@ -31,6 +31,9 @@ static void help(FILE *f) {
             "                      tracker that loses a finger (default 0)\n"
             "  --first-subject I   index of the first subject (test populations apart from training)\n"
             "  --left P            percent of left-hand subjects (default 0)\n"
+            "  --skin-smoothing P  passes of neighbour averaging of the true hands' skinning weights\n"
+            "                      (default 0: the template's; 0..50): hands that bend more softly\n"
+            "                      across their joints, for learning with --learn-weights\n"
             "  --no-forearm        do not render the forearm\n"
             "  --no-wall           empty background instead of a wall at 1.0-1.5 m\n");
 }
@@ -113,6 +116,12 @@ int cli_synth(int argc, char **argv) {
             if (o.keypoint_outlier_percent < 0 || o.keypoint_outlier_percent > 100) {
                 fprintf(stderr, "handshape synth: --keypoint-outliers must be 0..100 (percent), got %d\n",
                         o.keypoint_outlier_percent);
+                return 2;
+            }
+        } else if (!strcmp(a, "--skin-smoothing") && has) {
+            if (!parse_int(argv[++i], a, &o.skin_smoothing)) return 2;
+            if (o.skin_smoothing < 0 || o.skin_smoothing > 50) {
+                fprintf(stderr, "handshape synth: --skin-smoothing must be 0..50 (passes), got %d\n", o.skin_smoothing);
                 return 2;
             }
         } else if (!strcmp(a, "--first-subject") && has) {

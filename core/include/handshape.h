@@ -551,6 +551,11 @@ typedef struct hs_synth_options {
                                    that loses a finger does: moved 30-60 mm in a random direction on
                                    top of keypoint_noise (0: none; ground_truth.keypoint_outliers
                                    lists them) */
+    int skin_smoothing;         /* passes of neighbour averaging of the true hands' skinning weights
+                                   on the template's control mesh, 0..50 (0: the template's own):
+                                   hands that bend more softly across their joints than the
+                                   template's weights do, for measuring what learning the weights
+                                   (hs_learn_options.learn_weights) recovers */
 } hs_synth_options;
 
 

@@ -117,6 +117,8 @@ static hs_status check_opt(const hs_synth_options *in, hs_synth_options *o) {
           o->full_points);
     RANGE(o->keypoint_outlier_percent >= 0 && o->keypoint_outlier_percent <= 100,
           "%s: keypoint_outlier_percent is %d (must be 0..100)", fn, o->keypoint_outlier_percent);
+    RANGE(o->skin_smoothing >= 0 && o->skin_smoothing <= 50, "%s: skin_smoothing is %d (must be 0..50)", fn,
+          o->skin_smoothing);
     RANGE(o->left_fraction_percent >= 0 && o->left_fraction_percent <= 100,
           "%s: left_fraction_percent is %d (must be 0..100)", fn, o->left_fraction_percent);
     RANGE(o->first_subject >= 0 && o->first_subject <= 100000000 - o->subjects,
@@ -502,6 +504,7 @@ static hs_status write_recipe(gen *g, const char *folder) {
     json_object_set_new(r, "full_visibility", json_boolean(o->full_visibility));
     json_object_set_new(r, "full_points", json_integer(o->full_points));
     json_object_set_new(r, "left_fraction_percent", json_integer(o->left_fraction_percent));
+    json_object_set_new(r, "skin_smoothing", json_integer(o->skin_smoothing));
     json_object_set_new(r, "forearm", json_boolean(!o->no_forearm));
     json_object_set_new(r, "wall", json_boolean(!o->no_wall));
     json_object_set_new(r, "true_surface_vertices", json_integer(g->d.nv));
@@ -529,7 +532,7 @@ hs_status hs_synth_dataset(const char *folder, const hs_synth_options *opt, hs_p
     if ((st = make_dir(folder)) != HS_OK) goto done;
     if ((st = hs__template_build(&g->t)) != HS_OK) goto done;
     if ((st = hs_model_create_template(&g->m)) != HS_OK) goto done;
-    if ((st = hs__synth_dense_build(&g->t, 2, &g->d)) != HS_OK) goto done;
+    if ((st = hs__synth_dense_build(&g->t, 2, o->skin_smoothing, &g->d)) != HS_OK) goto done;
     g->flipped = hs__alloc((size_t)g->d.nf * 3, sizeof *g->flipped, "synth faces");
     g->posed = hs__alloc((size_t)g->d.nv * 3, sizeof *g->posed, "synth posed mesh");
     g->fa_rest = hs__alloc(3 * FA_AROUND * (FA_ALONG + 1), sizeof(double), "synth forearm");

@@ -81,7 +81,10 @@ typedef struct hs__synth_dense {
     uint8_t *bnd;    /* nv: 1 on the wrist opening */
 } hs__synth_dense;
 
-hs_status hs__synth_dense_build(const hs__template_data *t, int levels, hs__synth_dense *out);
+/* The true surfaces' dense template: `levels` Loop subdivisions of the
+ * template carrying its skin weights, after `skin_smoothing` passes of
+ * neighbour averaging of those weights on the control mesh (0: none). */
+hs_status hs__synth_dense_build(const hs__template_data *t, int levels, int skin_smoothing, hs__synth_dense *out);
 void hs__synth_dense_free(hs__synth_dense *d);
 
 /* One Loop subdivision step of a triangle mesh carrying `dim` attributes per

@@ -146,9 +146,39 @@ void hs__synth_dense_free(hs__synth_dense *d) {
     memset(d, 0, sizeof *d);
 }
 
-hs_status hs__synth_dense_build(const hs__template_data *t, int levels, hs__synth_dense *out) {
+/* One pass of w_v <- (w_v + mean of w over v's edges) / 2 on the weight
+ * columns of A (ATTR_DIM per vertex): weights spread to the neighbours, sums
+ * stay 1. An edge counts once per face that holds it (twice inside the
+ * mesh, once on the wrist opening), which keeps the pass a plain loop over
+ * faces. */
+static hs_status smooth_weights(int nv, int nf, const int32_t *F, double *A) {
+    double *acc = hs__calloc((size_t)nv * HS_NUM_JOINTS, sizeof *acc, "skin smoothing");
+    int *cnt = hs__calloc((size_t)nv, sizeof *cnt, "skin smoothing");
+    if (!acc || !cnt) { free(acc); free(cnt); return HS_ERR_NO_MEMORY; }
+    for (int f = 0; f < nf; f++)
+        for (int e = 0; e < 3; e++) {
+            const int32_t a = F[3 * f + e], b = F[3 * f + (e + 1) % 3];
+            for (int j = 0; j < HS_NUM_JOINTS; j++) {
+                acc[(size_t)a * HS_NUM_JOINTS + j] += A[(size_t)b * ATTR_DIM + 3 + j];
+                acc[(size_t)b * HS_NUM_JOINTS + j] += A[(size_t)a * ATTR_DIM + 3 + j];
+            }
+            cnt[a]++; cnt[b]++;
+        }
+    for (int v = 0; v < nv; v++)
+        if (cnt[v] > 0)
+            for (int j = 0; j < HS_NUM_JOINTS; j++) {
+                double *w = &A[(size_t)v * ATTR_DIM + 3 + j];
+                *w = 0.5 * *w + 0.5 * acc[(size_t)v * HS_NUM_JOINTS + j] / cnt[v];
+            }
+    free(acc); free(cnt);
+    return HS_OK;
+}
+
+hs_status hs__synth_dense_build(const hs__template_data *t, int levels, int skin_smoothing, hs__synth_dense *out) {
     memset(out, 0, sizeof *out);
     if (levels < 1 || levels > 4) return hs__error(HS_ERR_OUT_OF_RANGE, "hs__synth_dense_build: levels %d", levels);
+    if (skin_smoothing < 0 || skin_smoothing > 50)
+        return hs__error(HS_ERR_OUT_OF_RANGE, "hs__synth_dense_build: skin_smoothing %d", skin_smoothing);
     double *A = hs__calloc((size_t)t->nv * ATTR_DIM, sizeof *A, "dense template");
     int32_t *F = hs__alloc((size_t)t->nf * 3, sizeof *F, "dense template");
     if (!A || !F) { free(A); free(F); return HS_ERR_NO_MEMORY; }
@@ -159,6 +189,10 @@ hs_status hs__synth_dense_build(const hs__template_data *t, int levels, hs__synt
             double w = t->skin_weight[HS_MAX_INFLUENCES * v + s];
             if (w > 0) A[(size_t)v * ATTR_DIM + 3 + t->skin_joint[HS_MAX_INFLUENCES * v + s]] += w;
         }
+    }
+    for (int p = 0; p < skin_smoothing; p++) {
+        hs_status sst = smooth_weights(t->nv, t->nf, F, A);
+        if (sst != HS_OK) { free(A); free(F); return sst; }
     }
     int nv = t->nv, nf = t->nf;
     uint8_t *bnd = NULL;

@@ -330,7 +330,7 @@ static void test_population(void) {
     hs__template_data t = {0};
     CHECK_OK(hs__template_build(&t));
     hs__synth_dense d;
-    CHECK_OK(hs__synth_dense_build(&t, 2, &d));
+    CHECK_OK(hs__synth_dense_build(&t, 2, 0, &d));
     CHECKF(d.nv > 10 * t.nv, "dense %d vs control %d vertices", d.nv, t.nv);
     enum { S = 20 };
     double *X = malloc(sizeof(double) * S * 3 * d.nv);
@@ -375,6 +375,46 @@ static void test_population(void) {
     free(X);
     hs__synth_dense_free(&d);
     hs__template_free(&t);
+}
+
+/* skin_smoothing spreads the true hands' weights across their joints: the
+ * dense weights stay a partition of unity, and each vertex's largest weight
+ * is smaller on average than with the template's own; out-of-range values
+ * are refused with the field named. */
+static void test_skin_smoothing(void) {
+    hs__template_data t = {0};
+    CHECK_OK(hs__template_build(&t));
+    hs__synth_dense d0, d4;
+    CHECK_OK(hs__synth_dense_build(&t, 1, 0, &d0));
+    CHECK_OK(hs__synth_dense_build(&t, 1, 4, &d4));
+    CHECK(d0.nv == d4.nv);
+    double worst = 0, moved = 0, top0 = 0, top4 = 0;
+    for (int v = 0; v < d4.nv; v++) {
+        double sum = 0, max0 = 0, max4 = 0;
+        for (int j = 0; j < HS_NUM_JOINTS; j++) {
+            const double w0 = d0.w[(size_t)v * HS_NUM_JOINTS + j], w4 = d4.w[(size_t)v * HS_NUM_JOINTS + j];
+            CHECK(w4 >= 0);
+            sum += w4;
+            max0 = fmax(max0, w0);
+            max4 = fmax(max4, w4);
+            moved = fmax(moved, fabs(w4 - w0));
+        }
+        worst = fmax(worst, fabs(sum - 1));
+        top0 += max0 / d4.nv;
+        top4 += max4 / d4.nv;
+    }
+    fprintf(stderr, "  skin smoothing 4: mean largest weight per vertex %.3f -> %.3f, largest change %.2f\n", top0,
+            top4, moved);
+    CHECKF(worst < 1e-12, "weights sum to 1 within %.3g", worst);
+    CHECKF(top4 < top0 - 0.02 && moved > 0.1, "mean largest weight %.3f -> %.3f, largest change %.3f", top0, top4,
+           moved);
+    hs__synth_dense_free(&d0);
+    hs__synth_dense_free(&d4);
+    hs__template_free(&t);
+    hs_synth_options o = tu_synth_options(1, 1);
+    o.skin_smoothing = 51;
+    CHECK(hs_synth_dataset(tmpdir("skin_bad"), &o, NULL, NULL) == HS_ERR_OUT_OF_RANGE);
+    CHECK(strstr(hs_last_error(), "skin_smoothing is 51") != NULL);
 }
 
 static json_t *load_json(const char *path) {
@@ -548,6 +588,7 @@ int main(void) {
     RUN(test_round_trip_noisy);
     RUN(test_full_visibility);
     RUN(test_population);
+    RUN(test_skin_smoothing);
     RUN(test_keypoints);
     RUN(test_keypoint_outliers);
     RUN(test_cancel);
