@@ -746,9 +746,9 @@ typedef struct hs_learn_options {
     int rounds;          /* rounds of the joint stage, correspondences re-anchored between (0: 1) */
     double robust_scale; /* metres: scale of the Cauchy kernel on point distances (0: 0.0025);
                             the first pass, from the template, runs at twice it */
-    int learn_weights;   /* 1: learn the skinning weights too (0: keep the template's; the
-                            synthetic population is skinned with them, and learning them there
-                            generalizes a little worse, docs/learning.md "Skin weights") */
+    int learn_weights;   /* 1: learn the skinning weights too, held near the template's (0: keep
+                            the template's; on the synthetic populations, also on hands skinned
+                            otherwise, learning them did not help: docs/learning.md "Skin weights") */
     double smoothness;   /* multiplies the weights of the shape regularizers; 0: chosen from
                             the data, 1 at the noise of a Kinect-class sensor and the square of
                             the noise ratio for noisier scans (docs/learning.md) */
