@@ -7,7 +7,7 @@
  *                     [--components 6] [--method joint|pca|template|all]
  *                     [--test-subjects 5] [--test-frames 2] [--rounds R] [--iterations I]
  *                     [--clean] [--full] [--no-forearm] [--learn-weights] [--smoothness X] [--shape-prior X]
- *                     [--robust-scale M] [--skin-smoothing P]
+ *                     [--robust-scale M] [--skin-smoothing P] [--model-skin-smoothing P]
  *                     [--models MDIR] [--test-first 1000] [--oracle | --oracle-span] [--oracle-ref pca|joint]
  * Data is synthesized into DIR/train_* and DIR/test_* if not there yet.
  * --models MDIR: each learned model is saved as MDIR/<method>_k<K>.hsm, and
@@ -42,6 +42,50 @@ static int exists(const char *p) {
 static double g_noise = 0, g_kp_noise = 0; /* --noise, --keypoint-noise of the synthesized data (0: defaults) */
 static int g_kp_outliers = 0;                /* --keypoint-outliers: percent of gross keypoint errors */
 static int g_skin_smoothing = 0;             /* --skin-smoothing: passes over the true hands' skin weights */
+static int g_model_skin = 0;                 /* --model-skin-smoothing: the same passes over a loaded model's */
+
+/* --model-skin-smoothing P: a loaded model's skin weights smoothed as the
+ * synthesizer's skin_smoothing smooths the true hands' (P passes of
+ * neighbour averaging over the control mesh's face edges, all 25 joints),
+ * then kept on the model's 4 joint slots per vertex and renormalized. What
+ * a model with the synthetic truth's skinning, as far as its slots hold it,
+ * would fit: a diagnostic of what learn_weights could find. */
+static void smooth_model_weights(hs_model *m, int passes) {
+    const size_t nv = (size_t)m->nv, J = HS_NUM_JOINTS;
+    double *w = calloc(nv * J, sizeof *w), *acc = calloc(nv * J, sizeof *acc);
+    int *cnt = calloc(nv, sizeof *cnt);
+    if (!w || !acc || !cnt) { fprintf(stderr, "out of memory\n"); exit(1); }
+    for (size_t v = 0; v < nv; v++)
+        for (int s = 0; s < HS_MAX_INFLUENCES; s++)
+            w[v * J + (size_t)m->skin_j[HS_MAX_INFLUENCES * v + s]] += m->skin_w[HS_MAX_INFLUENCES * v + s];
+    for (int p = 0; p < passes; p++) {
+        memset(acc, 0, sizeof *acc * nv * J);
+        memset(cnt, 0, sizeof *cnt * nv);
+        for (int f = 0; f < m->nf; f++)
+            for (int e = 0; e < 3; e++) {
+                const size_t a = (size_t)m->faces[3 * f + e], b = (size_t)m->faces[3 * f + (e + 1) % 3];
+                for (size_t j = 0; j < J; j++) { acc[a * J + j] += w[b * J + j]; acc[b * J + j] += w[a * J + j]; }
+                cnt[a]++; cnt[b]++;
+            }
+        for (size_t v = 0; v < nv; v++)
+            if (cnt[v] > 0)
+                for (size_t j = 0; j < J; j++) w[v * J + j] = 0.5 * w[v * J + j] + 0.5 * acc[v * J + j] / cnt[v];
+    }
+    double kept = 0;
+    for (size_t v = 0; v < nv; v++) {
+        double sum = 0;
+        for (int s = 0; s < HS_MAX_INFLUENCES; s++) {
+            const double x = m->skin_w[HS_MAX_INFLUENCES * v + s] > 0 ? w[v * J + (size_t)m->skin_j[HS_MAX_INFLUENCES * v + s]] : 0.0;
+            m->skin_w[HS_MAX_INFLUENCES * v + s] = x;
+            sum += x;
+        }
+        kept += sum / (double)nv;
+        for (int s = 0; s < HS_MAX_INFLUENCES; s++) m->skin_w[HS_MAX_INFLUENCES * v + s] = sum > 0 ? m->skin_w[HS_MAX_INFLUENCES * v + s] / sum : (s == 0);
+    }
+    printf("  model skin weights smoothed %d passes; the model's slots hold %.1f %% of the smoothed weight\n", passes,
+           100 * kept);
+    free(w); free(acc); free(cnt);
+}
 static int g_per_frame = 0;                  /* --per-frame: a FRAME line per fitted test frame */
 
 static void synth(const char *dir, int subjects, int frames, int first, int clean, int full, int no_forearm) {
@@ -369,6 +413,7 @@ int main(int argc, char **argv) {
         else if (!strcmp(argv[i], "--keypoint-noise") && i + 1 < argc) g_kp_noise = atof(argv[++i]);
         else if (!strcmp(argv[i], "--keypoint-outliers") && i + 1 < argc) g_kp_outliers = atoi(argv[++i]);
         else if (!strcmp(argv[i], "--skin-smoothing") && i + 1 < argc) g_skin_smoothing = atoi(argv[++i]);
+        else if (!strcmp(argv[i], "--model-skin-smoothing") && i + 1 < argc) g_model_skin = atoi(argv[++i]);
         else if (!strcmp(argv[i], "--fit-iterations") && i + 1 < argc) g_fit_iters = atoi(argv[++i]);
         else if (!strcmp(argv[i], "--smoothness") && i + 1 < argc) smooth = atof(argv[++i]);
         else if (!strcmp(argv[i], "--robust-scale") && i + 1 < argc) robust = atof(argv[++i]);
@@ -433,6 +478,7 @@ int main(int argc, char **argv) {
             if (exists(mpath)) {
                 if (hs_model_load(mpath, &model) != HS_OK) { fprintf(stderr, "%s\n", hs_last_error()); return 1; }
                 printf("%s: K = %d loaded from %s (not learned here)\n", methods[mth], model->K, mpath);
+                if (g_model_skin > 0) smooth_model_weights(model, g_model_skin);
                 evaluate(model, dte, TS, TF, N, methods[mth]);
                 hs_model_destroy(model);
                 continue;
