@@ -119,13 +119,17 @@ if(HS_BUILD_TESTS)
     set_tests_properties(${name} PROPERTIES TIMEOUT 900)
   endforeach()
   # The CLI names a bad option and its value (and writes nothing)
-  foreach(bad "101;must be 0..100 \\(percent\\), got 101" "abc;expects an integer, got 'abc'")
-    list(GET bad 0 value)
-    list(GET bad 1 message)
-    add_test(NAME cli_synth_keypoint_outliers_${value}
-             COMMAND handshape_cli synth ${CMAKE_BINARY_DIR}/cli_bad_synth --keypoint-outliers ${value})
-    set_tests_properties(cli_synth_keypoint_outliers_${value} PROPERTIES
-                         PASS_REGULAR_EXPRESSION "--keypoint-outliers ${message}")
+  foreach(bad "keypoint-outliers;101;must be 0..100 \\(percent\\), got 101"
+              "keypoint-outliers;abc;expects an integer, got 'abc'"
+              "skin-smoothing;51;must be 0..50 \\(passes\\), got 51"
+              "skin-smoothing;-1;must be 0..50 \\(passes\\), got -1")
+    list(GET bad 0 option)
+    list(GET bad 1 value)
+    list(GET bad 2 message)
+    add_test(NAME cli_synth_${option}_${value}
+             COMMAND handshape_cli synth ${CMAKE_BINARY_DIR}/cli_bad_synth --${option} ${value})
+    set_tests_properties(cli_synth_${option}_${value} PROPERTIES
+                         PASS_REGULAR_EXPRESSION "--${option} ${message}")
   endforeach()
   # The public ABI: only hs_* symbols are exported from libhandshape.so.
   add_test(NAME exported_symbols

@@ -20,6 +20,7 @@
 #include "bench_truth.h"
 #include "evaluate.h"
 #include "learn.h"
+#include "synth.h"
 
 #include <sys/resource.h>
 #include <sys/stat.h>
@@ -52,39 +53,27 @@ static int g_model_skin = 0;                 /* --model-skin-smoothing: the same
  * would fit: a diagnostic of what learn_weights could find. */
 static void smooth_model_weights(hs_model *m, int passes) {
     const size_t nv = (size_t)m->nv, J = HS_NUM_JOINTS;
-    double *w = calloc(nv * J, sizeof *w), *acc = calloc(nv * J, sizeof *acc);
-    int *cnt = calloc(nv, sizeof *cnt);
-    if (!w || !acc || !cnt) { fprintf(stderr, "out of memory\n"); exit(1); }
+    double *w = calloc(nv * J, sizeof *w);
+    if (!w) { fprintf(stderr, "out of memory\n"); exit(1); }
     for (size_t v = 0; v < nv; v++)
         for (int s = 0; s < HS_MAX_INFLUENCES; s++)
             w[v * J + (size_t)m->skin_j[HS_MAX_INFLUENCES * v + s]] += m->skin_w[HS_MAX_INFLUENCES * v + s];
-    for (int p = 0; p < passes; p++) {
-        memset(acc, 0, sizeof *acc * nv * J);
-        memset(cnt, 0, sizeof *cnt * nv);
-        for (int f = 0; f < m->nf; f++)
-            for (int e = 0; e < 3; e++) {
-                const size_t a = (size_t)m->faces[3 * f + e], b = (size_t)m->faces[3 * f + (e + 1) % 3];
-                for (size_t j = 0; j < J; j++) { acc[a * J + j] += w[b * J + j]; acc[b * J + j] += w[a * J + j]; }
-                cnt[a]++; cnt[b]++;
-            }
-        for (size_t v = 0; v < nv; v++)
-            if (cnt[v] > 0)
-                for (size_t j = 0; j < J; j++) w[v * J + j] = 0.5 * w[v * J + j] + 0.5 * acc[v * J + j] / cnt[v];
+    if (hs__synth_smooth_weights(m->nv, m->nf, m->faces, passes, J, w) != HS_OK) {
+        fprintf(stderr, "%s\n", hs_last_error());
+        exit(1);
     }
     double kept = 0;
     for (size_t v = 0; v < nv; v++) {
-        double sum = 0;
+        double *mw = &m->skin_w[HS_MAX_INFLUENCES * v];
         for (int s = 0; s < HS_MAX_INFLUENCES; s++) {
-            const double x = m->skin_w[HS_MAX_INFLUENCES * v + s] > 0 ? w[v * J + (size_t)m->skin_j[HS_MAX_INFLUENCES * v + s]] : 0.0;
-            m->skin_w[HS_MAX_INFLUENCES * v + s] = x;
-            sum += x;
+            mw[s] = mw[s] > 0 ? w[v * J + (size_t)m->skin_j[HS_MAX_INFLUENCES * v + s]] : 0.0;
+            kept += mw[s] / (double)nv;
         }
-        kept += sum / (double)nv;
-        for (int s = 0; s < HS_MAX_INFLUENCES; s++) m->skin_w[HS_MAX_INFLUENCES * v + s] = sum > 0 ? m->skin_w[HS_MAX_INFLUENCES * v + s] / sum : (s == 0);
+        hs__skin_normalize(mw, mw);
     }
     printf("  model skin weights smoothed %d passes; the model's slots hold %.1f %% of the smoothed weight\n", passes,
            100 * kept);
-    free(w); free(acc); free(cnt);
+    free(w);
 }
 static int g_per_frame = 0;                  /* --per-frame: a FRAME line per fitted test frame */
 

@@ -357,14 +357,11 @@ static hs_status make_model(const hs_model *tmpl, int K, const double *V, const 
     if (!w || !sig || !pmean || !pcov) { free(w); free(sig); free(pmean); free(pcov); return HS_ERR_NO_MEMORY; }
     if (pn > 0) hs__pose_prior_from_poses(theta, F, tmpl->ndof, pmean, pcov);
     for (int i = 0; i < nv; i++) { /* clamp and renormalize: exact partition of unity */
-        double sum = 0;
         for (int s = 0; s < 4; s++) {
-            double x = W[4 * i + s];
-            x = x < 0 ? 0 : (x > 1 ? 1 : x);
-            w[4 * i + s] = x;
-            sum += x;
+            const double x = W[4 * i + s];
+            w[4 * i + s] = x < 0 ? 0 : (x > 1 ? 1 : x);
         }
-        for (int s = 0; s < 4; s++) w[4 * i + s] = sum > 0 ? w[4 * i + s] / sum : (s == 0);
+        hs__skin_normalize(&w[4 * i], &w[4 * i]);
     }
     for (int k = 1; k < K; k++) {
         double m = 0, q = 0;

@@ -81,14 +81,11 @@ static inline void neutral_vertex(const hs__lp *lp, const double *b, int i, doub
 }
 
 /* vertex i's skin weights as the frames are posed with them: lp->W's, or
- * with normalize_w divided by their sum into wn (slot 0 alone if they sum
- * to 0, as make_model stores them) */
+ * with normalize_w normalized into wn as the model stores them */
 static inline const double *skin_weights(const hs__lp *lp, int i, double *wn) {
     const double *w = &lp->W[HS_MAX_INFLUENCES * i];
     if (!lp->normalize_w) return w;
-    double sum = 0;
-    for (int s = 0; s < HS_MAX_INFLUENCES; s++) sum += w[s];
-    for (int s = 0; s < HS_MAX_INFLUENCES; s++) wn[s] = sum > 0 ? w[s] / sum : (s == 0);
+    hs__skin_normalize(w, wn);
     return wn;
 }
 

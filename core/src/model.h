@@ -88,6 +88,15 @@ hs_status hs__model_create(const hs__model_parts *parts, hs_model **out);
 /* Check that `m` is a live model (non-NULL, magic intact); names fn. */
 hs_status hs__model_check(const hs_model *m, const char *fn);
 
+/* A vertex's HS_MAX_INFLUENCES skin weights divided by their sum, as a
+ * model stores them (slot 0 alone if they sum to 0); w and out may be the
+ * same. Learning with free weights poses with these too. */
+static inline void hs__skin_normalize(const double *w, double *out) {
+    double sum = 0;
+    for (int s = 0; s < HS_MAX_INFLUENCES; s++) sum += w[s];
+    for (int s = 0; s < HS_MAX_INFLUENCES; s++) out[s] = sum > 0 ? w[s] / sum : (s == 0);
+}
+
 /* The control-mesh topology of a model. */
 static inline void hs__model_topology(const hs_model *m, int *nv, int *nf, const int32_t **faces) {
     *nv = m->nv; *nf = m->nf; *faces = m->faces;

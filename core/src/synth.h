@@ -85,6 +85,10 @@ typedef struct hs__synth_dense {
  * template carrying its skin weights, after `skin_smoothing` passes of
  * neighbour averaging of those weights on the control mesh (0: none). */
 hs_status hs__synth_dense_build(const hs__template_data *t, int levels, int skin_smoothing, hs__synth_dense *out);
+/* `passes` passes of w_v <- (w_v + mean of w over v's edges) / 2 on
+ * per-joint weights: vertex v's HS_NUM_JOINTS weights at w + v * stride.
+ * Weights spread to the neighbours; each vertex's sum is kept. */
+hs_status hs__synth_smooth_weights(int nv, int nf, const int32_t *faces, int passes, size_t stride, double *w);
 void hs__synth_dense_free(hs__synth_dense *d);
 
 /* One Loop subdivision step of a triangle mesh carrying `dim` attributes per

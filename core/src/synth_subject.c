@@ -146,30 +146,29 @@ void hs__synth_dense_free(hs__synth_dense *d) {
     memset(d, 0, sizeof *d);
 }
 
-/* One pass of w_v <- (w_v + mean of w over v's edges) / 2 on the weight
- * columns of A (ATTR_DIM per vertex): weights spread to the neighbours, sums
- * stay 1. An edge counts once per face that holds it (twice inside the
- * mesh, once on the wrist opening), which keeps the pass a plain loop over
- * faces. */
-static hs_status smooth_weights(int nv, int nf, const int32_t *F, double *A) {
-    double *acc = hs__calloc((size_t)nv * HS_NUM_JOINTS, sizeof *acc, "skin smoothing");
+/* An edge counts once per face that holds it (twice inside the mesh, once
+ * on the wrist opening), which keeps a pass a plain loop over faces. */
+hs_status hs__synth_smooth_weights(int nv, int nf, const int32_t *faces, int passes, size_t stride, double *w) {
+    if (passes <= 0) return HS_OK;
+    double *acc = hs__alloc((size_t)nv * HS_NUM_JOINTS, sizeof *acc, "skin smoothing");
     int *cnt = hs__calloc((size_t)nv, sizeof *cnt, "skin smoothing");
     if (!acc || !cnt) { free(acc); free(cnt); return HS_ERR_NO_MEMORY; }
-    for (int f = 0; f < nf; f++)
-        for (int e = 0; e < 3; e++) {
-            const int32_t a = F[3 * f + e], b = F[3 * f + (e + 1) % 3];
-            for (int j = 0; j < HS_NUM_JOINTS; j++) {
-                acc[(size_t)a * HS_NUM_JOINTS + j] += A[(size_t)b * ATTR_DIM + 3 + j];
-                acc[(size_t)b * HS_NUM_JOINTS + j] += A[(size_t)a * ATTR_DIM + 3 + j];
+    for (int f = 0; f < 3 * nf; f++) cnt[faces[f]] += 2; /* each corner: the two edges it ends */
+    for (int p = 0; p < passes; p++) {
+        memset(acc, 0, sizeof *acc * (size_t)nv * HS_NUM_JOINTS);
+        for (int f = 0; f < nf; f++)
+            for (int e = 0; e < 3; e++) {
+                const size_t a = (size_t)faces[3 * f + e], b = (size_t)faces[3 * f + (e + 1) % 3];
+                for (int j = 0; j < HS_NUM_JOINTS; j++) {
+                    acc[a * HS_NUM_JOINTS + j] += w[b * stride + j];
+                    acc[b * HS_NUM_JOINTS + j] += w[a * stride + j];
+                }
             }
-            cnt[a]++; cnt[b]++;
-        }
-    for (int v = 0; v < nv; v++)
-        if (cnt[v] > 0)
-            for (int j = 0; j < HS_NUM_JOINTS; j++) {
-                double *w = &A[(size_t)v * ATTR_DIM + 3 + j];
-                *w = 0.5 * *w + 0.5 * acc[(size_t)v * HS_NUM_JOINTS + j] / cnt[v];
-            }
+        for (size_t v = 0; v < (size_t)nv; v++)
+            if (cnt[v] > 0)
+                for (int j = 0; j < HS_NUM_JOINTS; j++)
+                    w[v * stride + j] = 0.5 * w[v * stride + j] + 0.5 * acc[v * HS_NUM_JOINTS + j] / cnt[v];
+    }
     free(acc); free(cnt);
     return HS_OK;
 }
@@ -190,10 +189,8 @@ hs_status hs__synth_dense_build(const hs__template_data *t, int levels, int skin
             if (w > 0) A[(size_t)v * ATTR_DIM + 3 + t->skin_joint[HS_MAX_INFLUENCES * v + s]] += w;
         }
     }
-    for (int p = 0; p < skin_smoothing; p++) {
-        hs_status sst = smooth_weights(t->nv, t->nf, F, A);
-        if (sst != HS_OK) { free(A); free(F); return sst; }
-    }
+    hs_status sst = hs__synth_smooth_weights(t->nv, t->nf, F, skin_smoothing, ATTR_DIM, A + 3);
+    if (sst != HS_OK) { free(A); free(F); return sst; }
     int nv = t->nv, nf = t->nf;
     uint8_t *bnd = NULL;
     for (int l = 0; l < levels; l++) {
