@@ -15,6 +15,7 @@
  * changes on the same models; no learning time is reported for it).
  * --test-first: index of the first held-out subject (1000; the fits' weights
  * were chosen on subjects from 3000, a validation set).
+ * --oracle: what bounds the comparison (see oracle() and testset_models()).
  */
 #include "bench_util.h"
 #include "bench_truth.h"
@@ -310,6 +311,53 @@ static hs_model *shape_model(const hs_model *ref, const double *V, const double 
     return m;
 }
 
+/* --oracle, after the per-subject rows: the best a K-component model could
+ * be expected to do, short of each subject's own shape. The PCA baseline and
+ * the joint fit, each with ref's K, learned from the test subjects' own 6
+ * clean, complete frames (the frames' poses seed from subject and frame, so
+ * the two test poses are among them, seen whole), then fitted to the test
+ * frames as every model is. A model learned from other subjects should not
+ * be expected to beat these. */
+static void testset_models(const char *data, int K, const hs_model *tmpl, const hs_dataset *test, int subjects,
+                           int first, int frames, int points) {
+    char dir[1024];
+    snprintf(dir, sizeof dir, "%s/oracle_set%d_s%d_f6", data, first, subjects);
+    synth(dir, subjects, 6, first, 1, 1, 0);
+    hs_dataset *ds = NULL;
+    hs__frames d;
+    if (hs_dataset_open(dir, &ds) != HS_OK ||
+        hs__frames_load_dataset(ds, tmpl, points, NULL, NULL, bench_now(), &d) != HS_OK) {
+        fprintf(stderr, "oracle set %s: %s\n", dir, hs_last_error());
+        exit(1);
+    }
+    const hs_learn_method methods[2] = {HS_LEARN_PCA, HS_LEARN_JOINT};
+    const char *labels[2] = {"testset_pca", "testset_joint"};
+    for (int i = 0; i < 2; i++) {
+        hs_learn_options o;
+        memset(&o, 0, sizeof o);
+        o.size = sizeof o;
+        o.components = K;
+        o.method = methods[i];
+        hs__run run = {NULL, NULL, bench_now(), 0, 1, 2, 0, 0, 0};
+        hs__learn_report rep;
+        memset(&rep, 0, sizeof rep);
+        hs_model *m = NULL;
+        double t0 = bench_now();
+        if (hs__learn_frames(tmpl, &d, &o, &run, &m, &rep) != HS_OK) {
+            fprintf(stderr, "oracle set learn %s: %s\n", labels[i], hs_last_error());
+            exit(1);
+        }
+        free(rep.theta);
+        free(rep.beta);
+        printf("%s: K = %d learned from the test subjects' complete, clean frames in %.1f s\n", labels[i], m->K,
+               bench_now() - t0);
+        evaluate(m, test, subjects, frames, points, labels[i]);
+        hs_model_destroy(m);
+    }
+    hs__frames_free(&d);
+    hs_dataset_destroy(ds);
+}
+
 /* --oracle: what a shape model that is already right would reach. For each
  * test subject, from 6 clean, complete frames of that subject alone:
  *  - beta*: ref fitted to them; its V(beta*), L(beta*) are then held in the
@@ -371,7 +419,10 @@ static void oracle(const char *data, const hs_model *ref, const hs_model *tmpl, 
     }
     free(V);
     report(&acc_span, ref->K, frames, "beta*");
-    if (!span_only) report(&acc_own, 1, frames, "oracle");
+    if (!span_only) {
+        report(&acc_own, 1, frames, "oracle");
+        testset_models(data, ref->K, tmpl, test, subjects, first, frames, points);
+    }
 }
 
 int main(int argc, char **argv) {

@@ -97,13 +97,19 @@ def main(out):
             lines.append("Every row is fitted to the same held-out frames in the same way; only the shape model "
                          "differs. `beta*`: the model with each subject's beta from its fit to 6 clean, "
                          "complete frames, held; *own shape*: each subject's own neutral mesh and skeleton "
-                         "(completed from those frames), with the PCA model's pose prior. What the last row "
-                         "leaves is the error of poses from two partial views, which no shape model removes.")
+                         "(completed from those frames), with the PCA model's pose prior. *Learned from the "
+                         "test subjects*: the PCA baseline and the joint fit with the same K, learned from "
+                         "those same complete, clean frames of all the test subjects, then fitted like the "
+                         "others: what a K-component model could reach if it had been learned from the very "
+                         "subjects it is tested on. What the last row leaves is the error of poses from two "
+                         "partial views, which no shape model removes.")
             lines.append("")
             lines.append("| shape model | posed | neutral |")
             lines.append("| --- | --- | --- |")
             for label, m in (("PCA baseline, beta fitted", "pca"), ("joint fit, beta fitted", "joint"),
                              ("PCA span, `beta*`", "beta*"), ("joint span, `beta*`", "joint beta*"),
+                             ("PCA learned from the test subjects, beta fitted", "testset_pca"),
+                             ("joint fit learned from the test subjects, beta fitted", "testset_joint"),
                              ("own shape (oracle)", "oracle")):
                 if m in oracle:
                     lines.append("| %s | %.3f | %.3f |" % (label, float(oracle[m]["posed_mean"]),

@@ -6,8 +6,8 @@
 # Size: HS_EXP_SUBJECTS (10), HS_EXP_FRAMES (3), HS_EXP_POINTS (500),
 # HS_EXP_KS ("1 2 4 6 8 10": the error-vs-K sweep), HS_EXP_K (4: the K of
 # the frames and noise runs), HS_EXP_TEST_SUBJECTS (4: held-out subjects, from
-# 1000). Subjects and poses for testing are kept apart from those for learning. About 11 minutes on 2 cores
-# with the defaults (30 at the standard size); the issue's standard problem is HS_EXP_SUBJECTS=20
+# 1000). Subjects and poses for testing are kept apart from those for learning. About 14 minutes on 2 cores
+# with the defaults (37 at the standard size; session 16, from no data); the issue's standard problem is HS_EXP_SUBJECTS=20
 # HS_EXP_FRAMES=5 HS_EXP_POINTS=1000 HS_EXP_KS=6 HS_EXP_K=6.
 set -euo pipefail
 here="$(cd "$(dirname "$0")/.." && pwd)"
@@ -42,8 +42,10 @@ run "partial_K${K4}_noise2" --components "$K4" --test-frames 2 --noise 2
 run "partial_K${K4}_kpnoise20" --components "$K4" --test-frames 2 --keypoint-noise 0.02
 # a tracker that loses fingers: 20 % of the keypoints 30-60 mm off, in learning and test data
 run "partial_K${K4}_kpoutliers20" --components "$K4" --test-frames 2 --keypoint-outliers 20
-# what bounds the comparison: each test subject's own shape, and the PCA span
-# with its best beta, fitted like the learned models (bench_learn --oracle)
+# what bounds the comparison: each test subject's own shape, the PCA span
+# with its best beta, and the PCA and joint models learned from the test
+# subjects' own complete, clean frames, fitted like the learned models
+# (bench_learn --oracle)
 run "partial_K${K4}_oracle" --components "$K4" --test-frames 2 --method pca --models "$out/models_K${K4}" --oracle
 # the joint model's span with each subject's best beta, likewise
 run "partial_K${K4}_oracle_joint" --components "$K4" --test-frames 2 --method template --models "$out/models_K${K4}" \

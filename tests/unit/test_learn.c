@@ -50,19 +50,34 @@ static void make_frames(const hs_model *m, const hs_surface *surf, int S, int F_
     free(P);
 }
 
+/* The set-up several tests share: the template, its limit surface and
+ * frames made on it (make_frames's arguments). */
+typedef struct { hs_model *m; hs_surface *surf; hs__frames d; } tmpl_frames;
+
+static void tmpl_frames_make(tmpl_frames *t, int S, int F_per, int n_per, double scale_spread,
+                             unsigned long long seed) {
+    memset(t, 0, sizeof *t);
+    CHECK_OK(hs_model_create_template(&t->m));
+    CHECK_OK(hs_surface_create(t->m, &t->surf));
+    make_frames(t->m, t->surf, S, F_per, n_per, scale_spread, seed, &t->d);
+}
+
+static void tmpl_frames_free(tmpl_frames *t) {
+    hs__frames_free(&t->d);
+    hs_surface_destroy(t->surf);
+    hs_model_destroy(t->m);
+}
+
 /* Every Jacobian block of the data residual against central differences of
- * the residual in that block's unknowns. */
-/* The data term's analytic Jacobians against central differences. With
+ * the residual in that block's unknowns. With
  * normalize (learning with free skin weights) the frames are posed with
  * each vertex's weights divided by their sum, and the weights are perturbed
  * so that they do not sum to one. */
 static void check_data_jacobians(int normalize) {
-    hs_model *m = NULL;
-    CHECK_OK(hs_model_create_template(&m));
-    hs_surface *surf = NULL;
-    CHECK_OK(hs_surface_create(m, &surf));
-    hs__frames d;
-    make_frames(m, surf, 2, 1, 40, 0.1, 9, &d);
+    tmpl_frames tf;
+    tmpl_frames_make(&tf, 2, 1, 40, 0.1, 9);
+    hs_model *m = tf.m;
+    hs_surface *surf = tf.surf;
     hs__tables t;
     CHECK_OK(hs__tables_build(m, &t));
     const int K = 3;
@@ -79,7 +94,7 @@ static void check_data_jacobians(int normalize) {
         for (int i = 0; i < 4 * m->nv; i++)
             if (W[i] > 0) W[i] *= 0.9 + 0.2 * tu_uniform(&rng);
     hs__lp lp;
-    CHECK_OK(hs__lp_setup(&lp, m, surf, &t, &d, K, V, L, W, beta));
+    CHECK_OK(hs__lp_setup(&lp, m, surf, &t, &tf.d, K, V, L, W, beta));
     lp.normalize_w = normalize;
     CHECK_OK(hs__lp_init_correspondences(&lp, 1));
     double worst = 0;
@@ -134,10 +149,8 @@ static void check_data_jacobians(int normalize) {
             normalize ? ", skin weights normalized" : "", worst);
     hs__lp_free_state(&lp);
     hs__tables_free(&t);
-    hs__frames_free(&d);
     free(V); free(W);
-    hs_surface_destroy(surf);
-    hs_model_destroy(m);
+    tmpl_frames_free(&tf);
 }
 
 static void test_data_jacobians(void) {
@@ -145,7 +158,6 @@ static void test_data_jacobians(void) {
     check_data_jacobians(1);
 }
 
-/* Pose fitting alone recovers the poses of frames sampled on the template. */
 /* Points past the model's open boundary (a forearm behind the wrist
  * opening) are weighed out when the correspondences are re-anchored; points
  * on the surface are not. */
@@ -205,24 +217,19 @@ static void test_boundary_trim(void) {
     hs_model_destroy(m);
 }
 
+/* Pose fitting alone recovers the poses of frames sampled on the template. */
 static void test_fit_template_frames(void) {
-    hs_model *m = NULL;
-    CHECK_OK(hs_model_create_template(&m));
-    hs_surface *surf = NULL;
-    CHECK_OK(hs_surface_create(m, &surf));
-    hs__frames d;
-    make_frames(m, surf, 1, 2, 300, 0.0, 17, &d);
+    tmpl_frames tf;
+    tmpl_frames_make(&tf, 1, 2, 300, 0.0, 17);
     hs__run run = {NULL, NULL, hs__now(), 0, 1, 2, 0, 0, 0};
     hs__fit_result res = {0};
-    CHECK_OK(hs__fit_frames(m, &d, &run, 10, 1.0, &res));
+    CHECK_OK(hs__fit_frames(tf.m, &tf.d, &run, 10, 1.0, &res));
     fprintf(stderr, "  fit of 2 frames on the template: point error mean %.3f mm, 95th %.3f mm (%.2f s)\n",
             1e3 * res.mean, 1e3 * res.p95, hs__now() - run.t0);
     /* the points carry +-0.25 mm of uniform noise per axis: |noise| ~ 0.24 mm */
     CHECKF(res.mean < 0.3e-3, "mean %.3g mm", 1e3 * res.mean);
     hs__fit_result_free(&res);
-    hs__frames_free(&d);
-    hs_surface_destroy(surf);
-    hs_model_destroy(m);
+    tmpl_frames_free(&tf);
 }
 
 static char tmp_root[256];
@@ -367,12 +374,9 @@ static void test_learn_end_to_end(void) {
  * learning said they were (it once optimized weights that did not sum to
  * one, which the model's renormalization then undid). */
 static void test_learn_skin_weights(void) {
-    hs_model *tmpl = NULL;
-    CHECK_OK(hs_model_create_template(&tmpl));
-    hs_surface *surf = NULL;
-    CHECK_OK(hs_surface_create(tmpl, &surf));
-    hs__frames d;
-    make_frames(tmpl, surf, 4, 2, 1500, 0.15, 21, &d);
+    tmpl_frames tf;
+    tmpl_frames_make(&tf, 4, 2, 1500, 0.15, 21);
+    const hs_model *tmpl = tf.m;
     hs_learn_options lo;
     memset(&lo, 0, sizeof lo);
     lo.size = sizeof lo;
@@ -383,7 +387,7 @@ static void test_learn_skin_weights(void) {
     hs_model *learned = NULL;
     hs__learn_report rep;
     memset(&rep, 0, sizeof rep);
-    CHECK_OK(hs__learn_frames(tmpl, &d, &lo, &run, &learned, &rep));
+    CHECK_OK(hs__learn_frames(tmpl, &tf.d, &lo, &run, &learned, &rep));
     if (learned && rep.theta && rep.beta) {
         double worst_sum = 0, changed = 0;
         int negative = 0;
@@ -407,9 +411,9 @@ static void test_learn_skin_weights(void) {
         hs_surface *ls = NULL;
         CHECK_OK(hs_surface_create(learned, &ls));
         hs__lp lp;
-        CHECK_OK(hs__lp_setup(&lp, learned, ls, &t, &d, learned->K, learned->basis_v, learned->basis_l,
+        CHECK_OK(hs__lp_setup(&lp, learned, ls, &t, &tf.d, learned->K, learned->basis_v, learned->basis_l,
                               learned->skin_w, rep.beta));
-        memcpy(lp.theta, rep.theta, sizeof(double) * (size_t)d.F * learned->ndof);
+        memcpy(lp.theta, rep.theta, sizeof(double) * (size_t)tf.d.F * learned->ndof);
         CHECK_OK(hs__lp_init_correspondences(&lp, 1));
         double mean, median, p95;
         hs__lp_point_errors(&lp, &mean, &median, &p95);
@@ -424,9 +428,7 @@ static void test_learn_skin_weights(void) {
     free(rep.theta);
     free(rep.beta);
     hs_model_destroy(learned);
-    hs__frames_free(&d);
-    hs_surface_destroy(surf);
-    hs_model_destroy(tmpl);
+    tmpl_frames_free(&tf);
 }
 
 /* Bad arguments and options of the public hs_learn are refused, with a
