@@ -10,6 +10,10 @@
 # with the defaults (37 at the standard size; session 16, from no data); the issue's standard problem is HS_EXP_SUBJECTS=20
 # HS_EXP_FRAMES=5 HS_EXP_POINTS=1000 HS_EXP_KS=6 HS_EXP_K=6.
 set -euo pipefail
+# The whole script is one block, read before it runs: bash reads a script as
+# it goes, so an edit to this file during a run of half an hour would
+# otherwise run the rest from a shifted offset.
+{
 here="$(cd "$(dirname "$0")/.." && pwd)"
 out="$(realpath -m "${1:-$here/results}")"
 cd "$here"
@@ -54,3 +58,5 @@ run "partial_K${K4}_oracle_joint" --components "$K4" --test-frames 2 --method te
 py=python3; [ -x /usr/bin/python3 ] && py=/usr/bin/python3
 "$py" tools/experiments_report.py "$out"
 echo "report: $out/report.md"
+exit
+}
