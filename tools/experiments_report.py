@@ -104,16 +104,19 @@ def main(out):
                          "subjects it is tested on. What the last row leaves is the error of poses from two "
                          "partial views, which no shape model removes.")
             lines.append("")
-            lines.append("| shape model | posed | neutral |")
-            lines.append("| --- | --- | --- |")
+            lines.append("| shape model | posed | neutral | posed, ahead of the PCA baseline |")
+            lines.append("| --- | --- | --- | --- |")
+            base = float(oracle["pca"]["posed_mean"]) if "pca" in oracle else None
             for label, m in (("PCA baseline, beta fitted", "pca"), ("joint fit, beta fitted", "joint"),
                              ("PCA span, `beta*`", "beta*"), ("joint span, `beta*`", "joint beta*"),
                              ("PCA learned from the test subjects, beta fitted", "testset_pca"),
                              ("joint fit learned from the test subjects, beta fitted", "testset_joint"),
                              ("own shape (oracle)", "oracle")):
                 if m in oracle:
-                    lines.append("| %s | %.3f | %.3f |" % (label, float(oracle[m]["posed_mean"]),
-                                                            float(oracle[m]["neutral_mean"])))
+                    posed = float(oracle[m]["posed_mean"])
+                    ahead = "%.1f %%" % (100 * (base - posed) / base) if base and m != "pca" else "–"
+                    lines.append("| %s | %.3f | %.3f | %s |" % (label, posed, float(oracle[m]["neutral_mean"]),
+                                                                 ahead))
             lines.append("")
     lines.append("## Learning time and memory (joint fit)")
     lines.append("")
