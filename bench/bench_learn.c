@@ -311,51 +311,47 @@ static hs_model *shape_model(const hs_model *ref, const double *V, const double 
     return m;
 }
 
-/* --oracle, after the per-subject rows: the best a K-component model could
- * be expected to do, short of each subject's own shape. The PCA baseline and
- * the joint fit, each with ref's K, learned from the test subjects' own 6
- * clean, complete frames (the frames' poses seed from subject and frame, so
- * the two test poses are among them, seen whole), then fitted to the test
- * frames as every model is. A model learned from other subjects should not
- * be expected to beat these. */
-static void testset_models(const char *data, int K, const hs_model *tmpl, const hs_dataset *test, int subjects,
-                           int first, int frames, int points) {
-    char dir[1024];
-    snprintf(dir, sizeof dir, "%s/oracle_set%d_s%d_f6", data, first, subjects);
-    synth(dir, subjects, 6, first, 1, 1, 0);
-    hs_dataset *ds = NULL;
-    hs__frames d;
-    if (hs_dataset_open(dir, &ds) != HS_OK ||
-        hs__frames_load_dataset(ds, tmpl, points, NULL, NULL, bench_now(), &d) != HS_OK) {
-        fprintf(stderr, "oracle set %s: %s\n", dir, hs_last_error());
+/* A model learned with the library's defaults but for method and K (the
+ * oracles' models); exits on failure. */
+static hs_model *learn_default(const hs_model *tmpl, const hs__frames *d, hs_learn_method method, int K,
+                               const char *what) {
+    hs_learn_options o;
+    memset(&o, 0, sizeof o);
+    o.size = sizeof o;
+    o.components = K;
+    o.method = method;
+    hs__run run = {NULL, NULL, bench_now(), 0, 1, 2, 0, 0, 0};
+    hs__learn_report rep;
+    memset(&rep, 0, sizeof rep);
+    hs_model *m = NULL;
+    if (hs__learn_frames(tmpl, d, &o, &run, &m, &rep) != HS_OK) {
+        fprintf(stderr, "oracle learn %s: %s\n", what, hs_last_error());
         exit(1);
     }
+    free(rep.theta);
+    free(rep.beta);
+    return m;
+}
+
+/* --oracle, after the per-subject rows: the best a K-component model could
+ * be expected to do, short of each subject's own shape. The PCA baseline and
+ * the joint fit, each with K components, learned from `set`: the test
+ * subjects' own 6 clean, complete frames each (the frames' poses seed from
+ * subject and frame, so the two test poses are among them, seen whole), then
+ * fitted to the test frames as every model is. A model learned from other
+ * subjects should not be expected to beat these. */
+static void testset_models(const hs__frames *set, int K, const hs_model *tmpl, const hs_dataset *test, int subjects,
+                           int frames, int points) {
     const hs_learn_method methods[2] = {HS_LEARN_PCA, HS_LEARN_JOINT};
     const char *labels[2] = {"testset_pca", "testset_joint"};
     for (int i = 0; i < 2; i++) {
-        hs_learn_options o;
-        memset(&o, 0, sizeof o);
-        o.size = sizeof o;
-        o.components = K;
-        o.method = methods[i];
-        hs__run run = {NULL, NULL, bench_now(), 0, 1, 2, 0, 0, 0};
-        hs__learn_report rep;
-        memset(&rep, 0, sizeof rep);
-        hs_model *m = NULL;
         double t0 = bench_now();
-        if (hs__learn_frames(tmpl, &d, &o, &run, &m, &rep) != HS_OK) {
-            fprintf(stderr, "oracle set learn %s: %s\n", labels[i], hs_last_error());
-            exit(1);
-        }
-        free(rep.theta);
-        free(rep.beta);
+        hs_model *m = learn_default(tmpl, set, methods[i], K, labels[i]);
         printf("%s: K = %d learned from the test subjects' complete, clean frames in %.1f s\n", labels[i], m->K,
                bench_now() - t0);
         evaluate(m, test, subjects, frames, points, labels[i]);
         hs_model_destroy(m);
     }
-    hs__frames_free(&d);
-    hs_dataset_destroy(ds);
 }
 
 /* --oracle: what a shape model that is already right would reach. For each
@@ -372,7 +368,13 @@ static void oracle(const char *data, const hs_model *ref, const hs_model *tmpl, 
                    int first, int frames, int points, int span_only) {
     eval_acc acc_own = {0}, acc_span = {0};
     double *V = malloc(sizeof(double) * 3 * (size_t)ref->nv), L[3 * HS_NUM_JOINTS];
-    for (int s = 0; s < subjects && s < hs_dataset_num_subjects(test); s++) {
+    if (subjects > hs_dataset_num_subjects(test)) subjects = hs_dataset_num_subjects(test);
+    hs__frames set = {0}; /* every subject's 6 frames, for testset_models */
+    if (!span_only && hs__frames_alloc(&set, 6 * subjects, tmpl->ndof) != HS_OK) {
+        fprintf(stderr, "oracle: %s\n", hs_last_error());
+        exit(1);
+    }
+    for (int s = 0; s < subjects; s++) {
         char dir[1024];
         snprintf(dir, sizeof dir, "%s/oracle_subject%d_f6", data, first + s);
         synth(dir, 1, 6, first + s, 1, 1, 0);
@@ -393,22 +395,17 @@ static void oracle(const char *data, const hs_model *ref, const hs_model *tmpl, 
         hs__fit_result_free(&res);
         hs__frames_free(&d);
         if (!span_only) {
-            hs_learn_options o;
-            memset(&o, 0, sizeof o);
-            o.size = sizeof o;
-            o.components = 1;
-            o.method = HS_LEARN_PCA;
-            hs__run lrun = {NULL, NULL, bench_now(), 0, 1, 2, 0, 0, 0};
-            hs__learn_report rep;
-            memset(&rep, 0, sizeof rep);
-            hs_model *own = NULL;
-            if (hs__frames_load_dataset(ds, tmpl, 2000, NULL, NULL, bench_now(), &d) != HS_OK ||
-                hs__learn_frames(tmpl, &d, &o, &lrun, &own, &rep) != HS_OK) {
-                fprintf(stderr, "oracle learn %s: %s\n", dir, hs_last_error());
+            if (hs__frames_load_dataset(ds, tmpl, 2000, NULL, NULL, bench_now(), &d) != HS_OK) {
+                fprintf(stderr, "oracle %s: %s\n", dir, hs_last_error());
                 exit(1);
             }
-            free(rep.theta);
-            free(rep.beta);
+            hs_model *own = learn_default(tmpl, &d, HS_LEARN_PCA, 1, dir);
+            for (int f = 0; f < hs_dataset_num_frames(ds, 0); f++)
+                if (hs__frames_add_file(&set, tmpl, hs_dataset_frame_path(ds, 0, f), s, points) != HS_OK) {
+                    fprintf(stderr, "oracle %s: %s\n", dir, hs_last_error());
+                    exit(1);
+                }
+            set.S = s + 1;
             m = shape_model(ref, own->basis_v, own->basis_l);
             evaluate_into(m, test, s, s + 1, frames, points, &acc_own);
             hs_model_destroy(m);
@@ -421,7 +418,8 @@ static void oracle(const char *data, const hs_model *ref, const hs_model *tmpl, 
     report(&acc_span, ref->K, frames, "beta*");
     if (!span_only) {
         report(&acc_own, 1, frames, "oracle");
-        testset_models(data, ref->K, tmpl, test, subjects, first, frames, points);
+        testset_models(&set, ref->K, tmpl, test, subjects, frames, points);
+        hs__frames_free(&set);
     }
 }
 
