@@ -9,54 +9,17 @@
 #include <stdlib.h>
 #include <string.h>
 
-/* Pose presets: joint-angle values (degrees) by DOF-name suffix and digit. */
-typedef struct preset { const char *name; double mcp, pip, dip, abd, thumb_flex, thumb_abd; int point; } preset;
-static const preset presets[] = {
-    {"rest", 0, 0, 0, 0, 0, 0, 0},
-    {"fist", 85, 100, 60, 0, 45, 30, 0},
-    {"point", 85, 100, 60, 0, 45, 30, 1},
-    {"spread", -5, 0, 0, 15, -10, 30, 0},
-};
-
-/* theta for a preset, from the model's DOF names (public API only). */
-static int preset_theta(const hs_model *m, const char *name, double *theta) {
-    const preset *p = NULL;
-    for (size_t i = 0; i < sizeof presets / sizeof presets[0]; i++)
-        if (!strcmp(presets[i].name, name)) p = &presets[i];
-    if (!p) return 0;
-    const double deg = 3.14159265358979323846 / 180;
-    int nd = hs_model_num_pose_dofs(m);
-    for (int d = 0; d < nd; d++) {
-        const char *dn = NULL;
-        int joint = -1;
-        theta[d] = 0;
-        if (hs_model_get_pose_dof(m, d, &dn, &joint, NULL, NULL) != HS_OK || joint < 0) continue;
-        int thumb = !strncmp(dn, "thumb", 5), index = !strncmp(dn, "index", 5), middle = !strncmp(dn, "middle", 6);
-        int straight = p->point && index; /* the pointing finger stays straight */
-        double v = 0;
-        if (thumb) {
-            if (strstr(dn, ".flex")) v = p->thumb_flex;
-            else if (strstr(dn, "metacarpal.abduct")) v = p->thumb_abd;
-        } else if (!straight) {
-            if (strstr(dn, "phalanx-proximal.flex")) v = p->mcp;
-            else if (strstr(dn, "phalanx-intermediate.flex")) v = p->pip;
-            else if (strstr(dn, "phalanx-distal.flex")) v = p->dip;
-            else if (strstr(dn, "phalanx-proximal.abduct"))
-                v = index ? p->abd : (middle ? 0 : -p->abd * (strncmp(dn, "pinky", 5) ? 1 : 2));
-        }
-        theta[d] = v * deg;
-    }
-    return 1;
-}
-
 static void help(FILE *f) {
     fprintf(f,
             "usage: handshape template [--out MESH.obj|MESH.ply] [--joints JOINTS.txt]\n"
-            "                          [--pose rest|fist|point|spread]\n\n"
+            "                          [--pose PRESET]\n\n"
             "Builds the standard rigged right-hand template (the model with K = 1) and prints\n"
             "its size and proportions. --out writes the control mesh (metres, +Y towards the\n"
             "fingers, +Z dorsal); --joints writes one line per joint: name x y z parent.\n"
-            "--pose writes the mesh and joints posed (linear blend skinning) instead of at rest.\n");
+            "--pose writes the mesh and joints posed (linear blend skinning) instead of at rest,\n"
+            "in one of the library's pose presets:");
+    for (int i = 0; hs_pose_preset_name(i); i++) fprintf(f, " %s", hs_pose_preset_name(i));
+    fprintf(f, "\n");
 }
 
 int cli_template(int argc, char **argv) {
@@ -117,8 +80,9 @@ int cli_template(int argc, char **argv) {
     free(sp); free(sf); free(sab);
     if (pose) {
         double theta[64] = {0}, beta[1] = {1};
-        if (hs_model_num_pose_dofs(m) > 64 || !preset_theta(m, pose, theta)) {
-            fprintf(stderr, "handshape template: unknown pose '%s' (rest, fist, point, spread)\n", pose);
+        if (hs_model_num_pose_dofs(m) > 64) { fprintf(stderr, "handshape template: too many pose DOFs\n"); rc = 1; goto done; }
+        if (hs_model_pose_preset(m, pose, theta, (size_t)hs_model_num_pose_dofs(m)) != HS_OK) {
+            fprintf(stderr, "handshape template: %s\n", hs_last_error());
             rc = 2;
             goto done;
         }

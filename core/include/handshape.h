@@ -183,6 +183,18 @@ HS_API hs_status hs_model_pose(const hs_model *model, const double *beta, size_t
                                const double *theta, size_t theta_count, double *vertices,
                                size_t vertices_count, double *joints, size_t joints_count);
 
+/* A named pose for hs_model_pose: theta (num_pose_dofs values out) with the
+ * wrist at the origin, no global rotation and the joint angles of the preset,
+ * within the model's joint limits. Presets: "rest" (all zero), "fist" (the
+ * thumb across the index and middle fingers), "point" (the fist with the
+ * index straight), "spread" (fingers fanned, thumb out); the exported hands'
+ * preview animation goes rest -> fist -> spread -> rest. Unknown names are
+ * HS_ERR_INVALID_ARGUMENT (the message lists the presets). */
+HS_API hs_status hs_model_pose_preset(const hs_model *model, const char *name, double *theta,
+                                      size_t theta_count);
+/* Name of preset i (0, 1, ...), or NULL past the last one. Static storage. */
+HS_API const char *hs_pose_preset_name(int i);
+
 /* Inverse kinematics: the pose theta (num_pose_dofs values out) that puts
  * the joints of the shape beta closest to the given keypoints, within the
  * joint limits (soft). keypoints: 75 doubles (x, y, z per joint, joint

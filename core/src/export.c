@@ -140,41 +140,6 @@ static void aligned_frames(const hs_model *m, const double *L, double *F) {
 
 /* ---- the preview animation ------------------------------------------------ */
 
-/* Joint angles (degrees) of a named pose, by DOF name (as the CLI's
- * `template --pose` presets), clamped to the DOF limits. */
-typedef struct pose_preset { double mcp, pip, dip, abd, thumb_flex, thumb_abd, meta; } pose_preset;
-static const pose_preset PRESET_OPEN = {0, 0, 0, 0, 0, 0, 0};
-static const pose_preset PRESET_FIST = {85, 100, 60, 0, 45, 30, 10};
-static const pose_preset PRESET_SPREAD = {-5, 0, 0, 15, -10, 30, 0};
-
-static void preset_theta(const hs_model *m, const pose_preset *p, double *theta) {
-    const double deg = 3.14159265358979323846 / 180;
-    for (int d = 0; d < m->ndof; d++) {
-        const hs__dof *q = &m->dofs[d];
-        theta[d] = 0;
-        if (q->kind != HS__DOF_JOINT) continue;
-        const char *dn = q->name;
-        int thumb = !strncmp(dn, "thumb", 5), index = !strncmp(dn, "index", 5),
-            middle = !strncmp(dn, "middle", 6), pinky = !strncmp(dn, "pinky", 5);
-        double v = 0;
-        if (thumb) {
-            if (strstr(dn, ".flex")) v = p->thumb_flex;
-            else if (strstr(dn, "metacarpal.abduct")) v = p->thumb_abd;
-        } else {
-            if (strstr(dn, "phalanx-proximal.flex")) v = p->mcp;
-            else if (strstr(dn, "phalanx-intermediate.flex")) v = p->pip;
-            else if (strstr(dn, "phalanx-distal.flex")) v = p->dip;
-            else if (strstr(dn, "metacarpal.flex")) v = p->meta;
-            else if (strstr(dn, "phalanx-proximal.abduct"))
-                v = index ? p->abd : (middle ? 0 : -p->abd * (pinky ? 2 : 1));
-        }
-        v *= deg;
-        if (v < q->lower) v = q->lower;
-        if (v > q->upper) v = q->upper;
-        theta[d] = v;
-    }
-}
-
 #define ANIM_FPS 10
 #define ANIM_SECONDS 3
 
@@ -374,9 +339,12 @@ static hs_status export_impl(const char *fn, const hs_model *m, const double *be
         double *th = hs__alloc((size_t)m->ndof * 5, sizeof *th, "export animation poses");
         if (!b.times || !b.rots || !th) { free(th); st = HS_ERR_NO_MEMORY; goto done; }
         double *th_open = th, *th_fist = th + m->ndof, *th_spread = th + 2 * m->ndof, *th_k = th + 3 * m->ndof;
-        preset_theta(m, &PRESET_OPEN, th_open);
-        preset_theta(m, &PRESET_FIST, th_fist);
-        preset_theta(m, &PRESET_SPREAD, th_spread);
+        if (!hs__pose_preset(m, "rest", th_open) || !hs__pose_preset(m, "fist", th_fist) ||
+            !hs__pose_preset(m, "spread", th_spread)) {
+            free(th);
+            st = hs__error(HS_ERR_INTERNAL, "%s: a preview pose preset is missing", fn);
+            goto done;
+        }
         const double *seq[ANIM_SECONDS + 1] = {th_open, th_fist, th_spread, th_open};
         hs__fk fk;
         for (int k = 0; k < b.nkeys; k++) {

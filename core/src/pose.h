@@ -67,6 +67,10 @@ void hs__lbs_jac_beta(const hs_model *m, const hs__fk *fk, int v, double *J);
  * wrist..j, 0 elsewhere. */
 void hs__fk_joint_jacobians(const hs_model *m, const hs__fk *fk, const double *theta, int j, double *J_theta,
                             double *J_L);
+/* theta (m->ndof values) of a named preset (pose_preset.c), clamped to the
+ * DOF limits, global DOFs 0; 0 if the name is unknown (theta untouched). */
+int hs__pose_preset(const hs_model *m, const char *name, double *theta);
+
 /* Rotation matrix of a rotation vector, and the left Jacobian of SO(3). */
 void hs__rotvec_to_matrix(const double *w, double *R);
 void hs__rotvec_left_jacobian(const double *w, double *J);

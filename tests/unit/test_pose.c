@@ -300,6 +300,59 @@ static void test_pose_arguments(void) {
     hs_model_destroy(m);
 }
 
+/* Distance from p to the segment a..b. */
+static double segment_distance(const double *p, const double *a, const double *b) {
+    double ab[3], ap[3], t = 0, n = 0, d = 0;
+    for (int e = 0; e < 3; e++) { ab[e] = b[e] - a[e]; ap[e] = p[e] - a[e]; t += ab[e] * ap[e]; n += ab[e] * ab[e]; }
+    t = n > 0 ? fmin(1, fmax(0, t / n)) : 0;
+    for (int e = 0; e < 3; e++) d += (a[e] + t * ab[e] - p[e]) * (a[e] + t * ab[e] - p[e]);
+    return sqrt(d);
+}
+
+/* The named presets: within the joint limits, rest all zero, the fist's
+ * thumb across the index and middle fingers (the old preview's thumb, flexed
+ * into the palm, had its IP joint 48 mm from either finger's middle phalanx:
+ * this check fails on it), and bad arguments refused with a message. */
+static void test_pose_presets(void) {
+    hs_model *m = NULL;
+    CHECK_OK(hs_model_create_template(&m));
+    if (!m) return;
+    int nd = m->ndof, n = 0;
+    double theta[HS__MAX_DOFS], beta[1] = {1}, J[75];
+    double *P = malloc(sizeof(double) * 3 * (size_t)m->nv);
+    for (; hs_pose_preset_name(n); n++) {
+        const char *name = hs_pose_preset_name(n);
+        CHECK_OK(hs_model_pose_preset(m, name, theta, (size_t)nd));
+        int moved = 0;
+        for (int d = 0; d < nd; d++) {
+            CHECKF(theta[d] >= m->dofs[d].lower && theta[d] <= m->dofs[d].upper, "%s: %s = %g", name,
+                   m->dofs[d].name, theta[d]);
+            if (m->dofs[d].kind != HS__DOF_JOINT) CHECK(theta[d] == 0);
+            moved |= theta[d] != 0;
+        }
+        CHECKF(moved == (strcmp(name, "rest") != 0), "%s", name);
+    }
+    CHECK(n == 4);
+    CHECK(hs_pose_preset_name(-1) == NULL);
+    CHECK_OK(hs_model_pose_preset(m, "fist", theta, (size_t)nd));
+    CHECK_OK(hs_model_pose(m, beta, 1, theta, (size_t)nd, P, 3 * (size_t)m->nv, J, 75));
+    const double *ip = &J[3 * hs_joint_index("thumb-phalanx-distal")];
+    double d_index = segment_distance(ip, &J[3 * hs_joint_index("index-finger-phalanx-intermediate")],
+                                      &J[3 * hs_joint_index("index-finger-phalanx-distal")]);
+    double d_middle = segment_distance(ip, &J[3 * hs_joint_index("middle-finger-phalanx-intermediate")],
+                                       &J[3 * hs_joint_index("middle-finger-phalanx-distal")]);
+    CHECKF(fmin(d_index, d_middle) < 0.025, "thumb IP %.1f / %.1f mm from the index / middle phalanx",
+           1000 * d_index, 1000 * d_middle);
+    CHECK_ERR(hs_model_pose_preset(m, "wave", theta, (size_t)nd), HS_ERR_INVALID_ARGUMENT);
+    CHECK(strstr(hs_last_error(), "'wave'") && strstr(hs_last_error(), "fist, point"));
+    CHECK_ERR(hs_model_pose_preset(m, "fist", theta, (size_t)nd - 1), HS_ERR_INVALID_ARGUMENT);
+    CHECK_ERR(hs_model_pose_preset(m, NULL, theta, (size_t)nd), HS_ERR_INVALID_ARGUMENT);
+    CHECK_ERR(hs_model_pose_preset(m, "fist", NULL, (size_t)nd), HS_ERR_INVALID_ARGUMENT);
+    CHECK_ERR(hs_model_pose_preset(NULL, "fist", theta, (size_t)nd), HS_ERR_INVALID_ARGUMENT);
+    free(P);
+    hs_model_destroy(m);
+}
+
 int main(void) {
     RUN(test_jacobian_theta);
     RUN(test_jacobian_vertex_joints_weights);
@@ -308,5 +361,6 @@ int main(void) {
     RUN(test_lbs_consistency);
     RUN(test_finger_isolation);
     RUN(test_pose_arguments);
+    RUN(test_pose_presets);
     return test_summary();
 }
