@@ -6,6 +6,9 @@
 # Outputs go to out/ (or $1). Sizes can be changed with HS_SUBJECTS,
 # HS_FRAMES, HS_POINTS, HS_COMPONENTS.
 set -euo pipefail
+# One block, read whole before it runs (as run_experiments.sh): an edit to
+# this file during a run cannot shift what bash reads next.
+{
 here="$(cd "$(dirname "$0")/.." && pwd)"
 out="$(realpath -m "${1:-$here/out}")"
 cd "$here"
@@ -52,3 +55,5 @@ echo "  hand.glb         the unseen subject's personalized rigged hand (glTF, wi
 echo "  fit.json         its shape, poses and residuals; fit_mesh_*.ply the fitted surfaces per frame"
 echo "  model_modes.glb  the model for inspection: each shape mode as morph targets"
 echo "  *.png            pictures of the template and the exported hand"
+exit
+}

@@ -3,6 +3,9 @@
 # installs what is missing, builds a normal and an ASan+UBSan build (warnings
 # are errors), and runs every test in both.
 set -euo pipefail
+# One block, read whole before it runs (as run_experiments.sh): an edit to
+# this file during a run cannot shift what bash reads next.
+{
 here="$(cd "$(dirname "$0")/.." && pwd)"
 cd "$here"
 jobs="${HS_JOBS:-2}"
@@ -44,3 +47,5 @@ tools/run_fuzz.sh "${HS_FUZZ_SECONDS:-15}"
 
 # Reached only if everything above passed (set -e): one closing line.
 echo "summary: $((n_release + n_asan + n_gltf + n_blender + n_xvfb + 3)) passed, 0 failed (release ${n_release}, sanitized ${n_asan}, glTF end-to-end ${n_gltf}, Blender add-on suite ${n_blender}, Blender UI under Xvfb ${n_xvfb}, fuzz targets 3)"
+exit
+}
