@@ -131,6 +131,21 @@ if(HS_BUILD_TESTS)
     set_tests_properties(cli_synth_${option}_${value} PROPERTIES
                          PASS_REGULAR_EXPRESSION "--${option} ${message}")
   endforeach()
+  # A command without what it needs says what is missing (then its usage)
+  foreach(missing "fit_no_model;fit;the model \\(MODEL.hsm or --template\\) is missing"
+                  "fit_no_scan;fit x.hsm;a scan \\(SCAN.json\\) is missing"
+                  "fit_no_out;fit x.hsm a.json;--out HAND.glb is missing"
+                  "learn_no_data;learn;the DATASET folder is missing"
+                  "learn_no_out;learn data;--out MODEL.hsm is missing"
+                  "info_no_model;info;MODEL.hsm is missing"
+                  "template_bad_pose;template --pose wave;unknown pose 'wave' \\(known: rest, fist, point, spread\\)")
+    list(GET missing 0 name)
+    list(GET missing 1 args)
+    list(GET missing 2 message)
+    separate_arguments(args)
+    add_test(NAME cli_${name} COMMAND handshape_cli ${args})
+    set_tests_properties(cli_${name} PROPERTIES PASS_REGULAR_EXPRESSION "${message}")
+  endforeach()
   # The public ABI: only hs_* symbols are exported from libhandshape.so.
   add_test(NAME exported_symbols
            COMMAND ${CMAKE_SOURCE_DIR}/tests/check_exports.sh $<TARGET_FILE:handshape>)

@@ -51,7 +51,15 @@ int cli_fit(int argc, char **argv) {
         else if (a[0] != '-') scans[ns++] = a;
         else { fprintf(stderr, "handshape fit: unexpected argument '%s'\n\n", a); help(stderr); free(scans); return 2; }
     }
-    if ((!model_path && !use_template) || ns == 0 || !out) { help(stderr); free(scans); return 2; }
+    if ((!model_path && !use_template) || ns == 0 || !out) {
+        fprintf(stderr, "handshape fit: %s is missing\n\n",
+                !model_path && !use_template ? "the model (MODEL.hsm or --template)"
+                : ns == 0                    ? "a scan (SCAN.json)"
+                                             : "--out HAND.glb");
+        help(stderr);
+        free(scans);
+        return 2;
+    }
     hs_model *m = NULL;
     hs_status st = use_template ? hs_model_create_template(&m) : hs_model_load(model_path, &m);
     if (st != HS_OK) { free(scans); return cli_fail("loading the model", st); }

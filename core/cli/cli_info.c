@@ -46,7 +46,7 @@ int cli_info(int argc, char **argv) {
         }
         path = argv[i];
     }
-    if (!path) { help(stderr); return 2; }
+    if (!path) { fprintf(stderr, "handshape info: MODEL.hsm is missing\n\n"); help(stderr); return 2; }
     hs_model *m = NULL;
     hs_status st = hs_model_load(path, &m);
     if (st != HS_OK) return cli_fail("loading the model", st);

@@ -79,7 +79,11 @@ int cli_learn(int argc, char **argv) {
         } else if (a[0] != '-' && !data) data = a;
         else { fprintf(stderr, "handshape learn: unexpected argument '%s'\n\n", a); help(stderr); return 2; }
     }
-    if (!data || !out) { help(stderr); return 2; }
+    if (!data || !out) {
+        fprintf(stderr, "handshape learn: %s is missing\n\n", !data ? "the DATASET folder" : "--out MODEL.hsm");
+        help(stderr);
+        return 2;
+    }
     hs_dataset *ds = NULL;
     hs_status st = hs_dataset_open(data, &ds);
     if (st != HS_OK) return cli_fail("opening the dataset", st);

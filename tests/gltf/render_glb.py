@@ -1,7 +1,8 @@
 """render_glb.py — render an exported hand (.glb/.gltf) imported with Blender's
 glTF importer, for a look: the hand at rest (left) and the same file posed by
-its preview animation at the fist (right, if the file has one), Eevee, 3/4
-view from above the back of the hand.
+its preview animation at the fist, turned palm up to show the thumb across the
+fingers (right, if the file has one), Eevee, 3/4 view from above the back of
+the open hand.
 
     blender -b --factory-startup --python tests/gltf/render_glb.py -- IN.glb OUT.png
 """
@@ -30,6 +31,10 @@ def load(offset_x, frame):
     for o in new:
         if o.parent is None:
             o.location.x += offset_x
+            if frame is not None:  # the fist palm up: its curled fingers and the thumb across them
+                o.rotation_mode = "XYZ"
+                o.rotation_euler.y += 3.14159265
+                o.location.z += 0.02
     if arm and arm.animation_data:
         if frame is None:
             arm.animation_data.action = None
