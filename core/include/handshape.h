@@ -338,7 +338,8 @@ HS_API hs_status hs_model_create_from_basis(const hs_model *tmpl, int K, const d
  *    wrist. The mesh node is a scene root without transform.
  *  - animation = 1: "open-fist-spread", 3 s (open 0 s, fist 1 s, spread
  *    2 s, open 3 s; 10 keys per second, LINEAR rotation channels on the
- *    joints that have pose DOFs), the model's own forward kinematics.
+ *    joints that have pose DOFs), the model's own forward kinematics of
+ *    the presets "rest", "fist" and "spread" (hs_model_pose_preset).
  *  - Morph targets: for each shape mode k = 2..K (1-based; k = 1 is the
  *    mean), "mode_k_+3sigma" and "mode_k_-3sigma": POSITION deltas of
  *    +-3 sigma_k V_k refined like the mesh (weights 0; names in
