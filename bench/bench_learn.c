@@ -9,6 +9,7 @@
  *                     [--clean] [--full] [--no-forearm] [--learn-weights] [--smoothness X] [--shape-prior X]
  *                     [--robust-scale M] [--skin-smoothing P] [--model-skin-smoothing P]
  *                     [--models MDIR] [--test-first 1000] [--oracle | --oracle-span] [--oracle-ref pca|joint]
+ *                     [--view-spread DEG]
  * Data is synthesized into DIR/train_* and DIR/test_* if not there yet.
  * --models MDIR: each learned model is saved as MDIR/<method>_k<K>.hsm, and
  * one already there is loaded instead of learned (to evaluate fitting
@@ -77,8 +78,11 @@ static void smooth_model_weights(hs_model *m, int passes) {
     free(w);
 }
 static int g_per_frame = 0;                  /* --per-frame: a FRAME line per fitted test frame */
+static double g_view_spread = 0;             /* --view-spread: the training subjects' views (degrees); the
+                                                held-out ones are seen from anywhere as always */
 
-static void synth(const char *dir, int subjects, int frames, int first, int clean, int full, int no_forearm) {
+static void synth(const char *dir, int subjects, int frames, int first, int clean, int full, int no_forearm,
+                  double view_spread) {
     if (exists(dir)) return;
     hs_synth_options o;
     memset(&o, 0, sizeof o);
@@ -94,6 +98,7 @@ static void synth(const char *dir, int subjects, int frames, int first, int clea
     o.keypoint_noise = g_kp_noise;
     o.keypoint_outlier_percent = g_kp_outliers;
     o.skin_smoothing = g_skin_smoothing;
+    o.view_spread_deg = view_spread;
     double t0 = bench_now();
     if (hs_synth_dataset(dir, &o, NULL, NULL) != HS_OK) {
         fprintf(stderr, "synth %s: %s\n", dir, hs_last_error());
@@ -377,7 +382,7 @@ static void oracle(const char *data, const hs_model *ref, const hs_model *tmpl, 
     for (int s = 0; s < subjects; s++) {
         char dir[1024];
         snprintf(dir, sizeof dir, "%s/oracle_subject%d_f6", data, first + s);
-        synth(dir, 1, 6, first + s, 1, 1, 0);
+        synth(dir, 1, 6, first + s, 1, 1, 0, 0);
         hs_dataset *ds = NULL;
         hs__frames d;
         hs__fit_result res = {0};
@@ -457,6 +462,7 @@ int main(int argc, char **argv) {
         else if (!strcmp(argv[i], "--robust-scale") && i + 1 < argc) robust = atof(argv[++i]);
         else if (!strcmp(argv[i], "--models") && i + 1 < argc) models_dir = argv[++i];
         else if (!strcmp(argv[i], "--per-frame")) g_per_frame = 1;
+        else if (!strcmp(argv[i], "--view-spread") && i + 1 < argc) g_view_spread = atof(argv[++i]);
         else if (!strcmp(argv[i], "--oracle")) oracle_mode = 1;
         else if (!strcmp(argv[i], "--oracle-span")) oracle_mode = 2;
         else if (!strcmp(argv[i], "--oracle-ref") && i + 1 < argc) oracle_ref = argv[++i];
@@ -471,13 +477,16 @@ int main(int argc, char **argv) {
     if (g_kp_noise != 0) { snprintf(part, sizeof part, "_kp%g", g_kp_noise); strcat(tag, part); }
     if (g_kp_outliers != 0) { snprintf(part, sizeof part, "_kpo%d", g_kp_outliers); strcat(tag, part); }
     if (g_skin_smoothing != 0) { snprintf(part, sizeof part, "_skin%d", g_skin_smoothing); strcat(tag, part); }
-    snprintf(train, sizeof train, "%s/train_s%d_f%d%s%s%s", data, S, F, clean ? "_clean" : "", full ? "_full" : "", tag);
+    char vs_tag[32] = "";
+    if (g_view_spread > 0 && g_view_spread < 360) snprintf(vs_tag, sizeof vs_tag, "_vs%g", g_view_spread);
+    snprintf(train, sizeof train, "%s/train_s%d_f%d%s%s%s%s", data, S, F, clean ? "_clean" : "", full ? "_full" : "", tag,
+             vs_tag);
     char first_tag[32] = "";
     if (TFIRST != 1000) snprintf(first_tag, sizeof first_tag, "_from%d", TFIRST); /* e.g. a validation set */
     snprintf(test, sizeof test, "%s/test_s%d_f%d%s%s%s%s", data, TS, TF, clean ? "_clean" : "", full ? "_full" : "", tag,
              first_tag);
-    synth(train, S, F, 0, clean, full, nofa);
-    synth(test, TS, TF, TFIRST, clean, full, nofa);
+    synth(train, S, F, 0, clean, full, nofa, g_view_spread);
+    synth(test, TS, TF, TFIRST, clean, full, nofa, 0);
     hs_dataset *dtr = NULL, *dte = NULL;
     if (hs_dataset_open(train, &dtr) != HS_OK || hs_dataset_open(test, &dte) != HS_OK) {
         fprintf(stderr, "dataset: %s\n", hs_last_error());

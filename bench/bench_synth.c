@@ -35,7 +35,7 @@ int main(void) {
     hs__rng r;
     hs__rng_seed(&r, 1, 2, 3, 4);
     hs__synth_pose_sample(m, &r, theta, &kind);
-    hs__synth_view_sample(&r, theta + 3);
+    hs__synth_view_sample(&r, 0, 2 * 3.14159265358979323846, theta + 3);
     theta[0] = 0; theta[1] = 0; theta[2] = 0.4; /* the hand large in the image: the slow case */
     double plane[4] = {0, 0, 1, 1.2};
     enum { N = 15 };

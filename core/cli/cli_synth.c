@@ -16,7 +16,7 @@ static void help(FILE *f) {
             "usage: handshape synth OUT_FOLDER [--subjects N] [--frames F] [--seed S] [--clean] [--full]\n"
             "                       [--noise X] [--keypoint-noise M] [--keypoint-outliers P]\n"
             "                       [--first-subject I] [--left P] [--skin-smoothing P]\n"
-            "                       [--no-forearm] [--no-wall]\n\n"
+            "                       [--view-spread DEG] [--no-forearm] [--no-wall]\n\n"
             "Writes a synthetic dataset: OUT_FOLDER/subject_XXX/frame_YY.json + .png (16-bit depth, mm)\n"
             "with ground truth (true pose, keypoints, the posed true surface frame_YY_true.ply, the\n"
             "subject's neutral_true.ply and shape parameters).\n\n"
@@ -34,6 +34,9 @@ static void help(FILE *f) {
             "  --skin-smoothing P  passes of neighbour averaging of the true hands' skinning weights\n"
             "                      (default 0: the template's; 0..50): hands that bend more softly\n"
             "                      across their joints, for learning with --learn-weights\n"
+            "  --view-spread DEG   azimuths about the finger axis each subject is seen from (default\n"
+            "                      360: any; > 0): with less, each subject has a side of its own\n"
+            "                      (palm, back, a side) and its other side is never seen\n"
             "  --no-forearm        do not render the forearm\n"
             "  --no-wall           empty background instead of a wall at 1.0-1.5 m\n");
 }
@@ -122,6 +125,13 @@ int cli_synth(int argc, char **argv) {
             if (!parse_int(argv[++i], a, &o.skin_smoothing)) return 2;
             if (o.skin_smoothing < 0 || o.skin_smoothing > 50) {
                 fprintf(stderr, "handshape synth: --skin-smoothing must be 0..50 (passes), got %d\n", o.skin_smoothing);
+                return 2;
+            }
+        } else if (!strcmp(a, "--view-spread") && has) {
+            if (!parse_double(argv[++i], a, &o.view_spread_deg)) return 2;
+            if (!(o.view_spread_deg > 0 && o.view_spread_deg <= 360)) {
+                fprintf(stderr, "handshape synth: --view-spread must be in (0, 360] (degrees), got %g\n",
+                        o.view_spread_deg);
                 return 2;
             }
         } else if (!strcmp(a, "--first-subject") && has) {

@@ -569,6 +569,11 @@ typedef struct hs_synth_options {
                                    hands that bend more softly across their joints than the
                                    template's weights do, for measuring what learning the weights
                                    (hs_learn_options.learn_weights) recovers */
+    double view_spread_deg;     /* azimuths (about the finger axis) each subject is seen from, degrees,
+                                   0..360 (0: 360, any): with less, each subject gets a random direction
+                                   of its own (palm, back, a side) and its frames are seen from within
+                                   +-view_spread_deg/2 of it, so each hand's other side is never seen:
+                                   training data where completing each subject alone fails */
 } hs_synth_options;
 
 

@@ -119,6 +119,9 @@ static hs_status check_opt(const hs_synth_options *in, hs_synth_options *o) {
           "%s: keypoint_outlier_percent is %d (must be 0..100)", fn, o->keypoint_outlier_percent);
     RANGE(o->skin_smoothing >= 0 && o->skin_smoothing <= 50, "%s: skin_smoothing is %d (must be 0..50)", fn,
           o->skin_smoothing);
+    if (o->view_spread_deg == 0) o->view_spread_deg = 360;
+    RANGE(isfinite(o->view_spread_deg) && o->view_spread_deg > 0 && o->view_spread_deg <= 360,
+          "%s: view_spread_deg is %g (must be in [0, 360])", fn, o->view_spread_deg);
     RANGE(o->left_fraction_percent >= 0 && o->left_fraction_percent <= 100,
           "%s: left_fraction_percent is %d (must be 0..100)", fn, o->left_fraction_percent);
     RANGE(o->first_subject >= 0 && o->first_subject <= 100000000 - o->subjects,
@@ -320,7 +323,14 @@ static hs_status write_frame(gen *g, const hs__synth_subject *s, int gi, int f, 
     double theta[HS__MAX_DOFS];
     const char *kind;
     hs__synth_pose_sample(g->m, &r, theta, &kind);
-    hs__synth_view_sample(&r, theta + 3);
+    double centre = 0, spread = 2 * 3.14159265358979323846;
+    if (o->view_spread_deg < 360) { /* the subject's own side, from a stream of its own */
+        hs__rng rs;
+        hs__rng_seed(&rs, o->seed, (uint64_t)gi, 0, 0x5a1de);
+        centre = hs__rng_range(&rs, 0, spread);
+        spread = o->view_spread_deg * 3.14159265358979323846 / 180;
+    }
+    hs__synth_view_sample(&r, centre, spread, theta + 3);
     hs__fk fk;
     place(g, &r, s, theta, &fk);
     double kp[3 * HS_NUM_JOINTS], kpn[3 * HS_NUM_JOINTS];
@@ -505,6 +515,7 @@ static hs_status write_recipe(gen *g, const char *folder) {
     json_object_set_new(r, "full_points", json_integer(o->full_points));
     json_object_set_new(r, "left_fraction_percent", json_integer(o->left_fraction_percent));
     json_object_set_new(r, "skin_smoothing", json_integer(o->skin_smoothing));
+    json_object_set_new(r, "view_spread_deg", json_real(o->view_spread_deg));
     json_object_set_new(r, "forearm", json_boolean(!o->no_forearm));
     json_object_set_new(r, "wall", json_boolean(!o->no_wall));
     json_object_set_new(r, "true_surface_vertices", json_integer(g->d.nv));

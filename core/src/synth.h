@@ -135,7 +135,11 @@ struct hs_model;
 void hs__synth_pose_sample(const struct hs_model *m, hs__rng *r, double *theta, const char **kind);
 /* Random model-to-camera rotation (rotation vector) viewing the hand from
  * the palm, the back or a side (never straight along the forearm). */
-void hs__synth_view_sample(hs__rng *r, double *rotvec);
+/* The camera's rotation (a rotation vector, camera from model) of a random
+ * view: azimuth about the finger axis within +-spread/2 of centre (radians;
+ * spread 2 pi: any), elevation -25..50 degrees, rolled up to 100 degrees.
+ * The same draws from r whatever the spread. */
+void hs__synth_view_sample(hs__rng *r, double centre, double spread, double *rotvec);
 
 /* ---- rendering (synth_render.c) ------------------------------------------ */
 

@@ -127,11 +127,14 @@ static void matrix_to_rotvec(const double *R, double *w) {
     for (int j = 0; j < 3; j++) w[j] = v[j] * s;
 }
 
-void hs__synth_view_sample(hs__rng *r, double *rotvec) {
-    /* direction from the hand to the camera, in the model frame: any
-     * azimuth about the finger axis (palm, back, sides), elevation from -25
-     * (towards the forearm, which would hide the hand) to +50 degrees */
-    double az = hs__rng_range(r, 0, 2 * 3.14159265358979323846);
+void hs__synth_view_sample(hs__rng *r, double centre, double spread, double *rotvec) {
+    /* direction from the hand to the camera, in the model frame: an
+     * azimuth about the finger axis (palm, back, sides; any with spread
+     * 2 pi), elevation from -25 (towards the forearm, which would hide the
+     * hand) to +50 degrees */
+    const double two_pi = 2 * 3.14159265358979323846;
+    double u = hs__rng_uniform(r);
+    double az = spread >= two_pi ? u * two_pi : centre + (u - 0.5) * spread;
     double el = hs__rng_range(r, -25 * DEG, 50 * DEG);
     double v[3] = {cos(el) * sin(az), sin(el), cos(el) * cos(az)};
     double zc[3] = {-v[0], -v[1], -v[2]};

@@ -540,6 +540,55 @@ static void test_keypoint_outliers(void) {
     CHECKF(listed >= 15 && listed <= 45, "%d of %d keypoints moved", listed, total);
 }
 
+/* Largest azimuth (about the finger axis) between one subject's views,
+ * degrees: the smallest arc holding every frame's camera direction. */
+static double view_arc_deg(const char *folder, int subject, int frames) {
+    double az[64];
+    for (int f = 0; f < frames && f < 64; f++) {
+        char path[600];
+        snprintf(path, sizeof path, "%s/subject_%03d/frame_%02d.json", folder, subject, f);
+        json_t *root = load_json(path);
+        if (!root) return -1;
+        json_t *R = json_object_get(json_object_get(json_object_get(root, "ground_truth"), "camera_from_model"),
+                                    "rotation");
+        /* the camera's axis in the model frame is R's third row; the camera sits opposite it */
+        az[f] = atan2(-json_real_value(json_array_get(R, 6)), -json_real_value(json_array_get(R, 8))) * 180 / 3.14159265358979323846;
+        json_decref(root);
+    }
+    double best = 360;
+    for (int a = 0; a < frames; a++) { /* the arc that starts at frame a's azimuth */
+        double span = 0;
+        for (int b = 0; b < frames; b++) span = fmax(span, fmod(az[b] - az[a] + 720, 360));
+        best = fmin(best, span);
+    }
+    return best;
+}
+
+/* view_spread_deg: each subject's frames from within its own arc; without
+ * it the views go all round (so the check can fail); the same seed's poses. */
+static void test_view_spread(void) {
+    hs_synth_options o = tu_synth_options(3, 6);
+    o.clean = 1;
+    CHECK_OK(hs_synth_dataset(tmpdir("vs_all"), &o, NULL, NULL));
+    o.view_spread_deg = 60;
+    CHECK_OK(hs_synth_dataset(tmpdir("vs_60"), &o, NULL, NULL));
+    double widest_all = 0;
+    for (int s = 0; s < 3; s++) {
+        double a60 = view_arc_deg(tmpdir("vs_60"), s, 6), all = view_arc_deg(tmpdir("vs_all"), s, 6);
+        fprintf(stderr, "  subject %d: views within %.0f degrees (spread 60), %.0f (any)\n", s, a60, all);
+        CHECKF(a60 >= 0 && a60 <= 60 + 1e-6, "subject %d: %.1f degrees", s, a60);
+        widest_all = fmax(widest_all, all);
+    }
+    CHECKF(widest_all > 120, "without a spread the views span only %.0f degrees", widest_all);
+    o.view_spread_deg = 361;
+    CHECK_ERR(hs_synth_dataset(tmpdir("vs_bad"), &o, NULL, NULL), HS_ERR_OUT_OF_RANGE);
+    CHECK(strstr(hs_last_error(), "view_spread_deg is 361") != NULL);
+    o.view_spread_deg = -1;
+    CHECK_ERR(hs_synth_dataset(tmpdir("vs_bad"), &o, NULL, NULL), HS_ERR_OUT_OF_RANGE);
+    o.view_spread_deg = NAN;
+    CHECK_ERR(hs_synth_dataset(tmpdir("vs_bad"), &o, NULL, NULL), HS_ERR_OUT_OF_RANGE);
+}
+
 typedef struct cancel_state { int calls, stop_at; } cancel_state;
 static int cancel_cb(void *user, const hs_progress *p) {
     cancel_state *c = user;
@@ -591,6 +640,7 @@ int main(void) {
     RUN(test_skin_smoothing);
     RUN(test_keypoints);
     RUN(test_keypoint_outliers);
+    RUN(test_view_spread);
     RUN(test_cancel);
     tu_rm_rf(g_root);
     return test_summary();
