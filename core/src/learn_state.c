@@ -22,6 +22,19 @@
 #define HS__W_SKIN_TEMPLATE 1.0
 #endif
 
+/* Re-anchoring's k-d tree fallback distance, metres. Held-out subjects
+ * 1000-1019 from 2 frames, shipped models, PCA / joint: 1.405 / 1.388 mm
+ * without it; 6 mm: 1.357 / 1.312; 4 mm: 1.328 / 1.286; 2.5 mm: 1.303 /
+ * 1.261; 1.5 mm: 1.299 / 1.257 at 30 % more fit time (docs/learning.md). */
+#ifndef HS__CORR_FALLBACK
+#define HS__CORR_FALLBACK 0.0025
+#endif
+/* A point looked up in vain is looked up again once its walk is this much
+ * farther (metres). */
+#ifndef HS__CORR_RETRY
+#define HS__CORR_RETRY 0.0005
+#endif
+
 void hs__lp_default_weights(hs__lp *lp) {
     /* Residuals are scaled to millimetres (w_data = 1000 per metre): a
      * regularizer weight of 1000 makes 1 mm of its quantity cost as much as
@@ -31,6 +44,7 @@ void hs__lp_default_weights(hs__lp *lp) {
      * forearm and flying points barely pull */
     lp->robust_scale = 0.005;
     lp->trim_boundary = 1;      /* points beyond the wrist opening weigh nothing (learn_problem.h) */
+    lp->corr_fallback = HS__CORR_FALLBACK; /* far correspondences looked up again (learn_problem.h) */
     /* shape regularizers: tuned on the synthetic benchmark (10 subjects x
      * 3 frames, held-out subjects): 10x weaker or 3x stronger generalized worse */
     lp->w_lap = 1000.0 * 30.0;  /* the mean keeps the template's local shape */
@@ -58,6 +72,8 @@ void hs__lp_free_state(hs__lp *lp) {
     free(lp->vj_count); free(lp->vj);
     free(lp->kp_wt);
     lp->kp_wt = NULL;
+    free(lp->corr_tried);
+    lp->corr_tried = NULL;
     lp->face = NULL; lp->ab = NULL; lp->V = lp->L = lp->W = lp->beta = lp->theta = NULL;
     lp->vj_count = lp->vj = NULL;
 }
@@ -151,6 +167,7 @@ hs_status hs__lp_frame_problem(const hs__lp *lp, int f, hs__lp *sub) {
     sub->x = lp->x + 3 * n0;
     sub->point_weight = lp->point_weight && lp->point_weight != lp->trim_weight ? lp->point_weight + n0 : NULL;
     sub->trim_weight = NULL; sub->num_trimmed = 0;
+    sub->corr_tried = NULL;
     sub->kp = lp->kp ? lp->kp + (size_t)f * 3 * HS_NUM_JOINTS : NULL;
     sub->kp_present = lp->kp_present ? lp->kp_present + (size_t)f * HS_NUM_JOINTS : NULL;
     sub->kp_wt = NULL;
@@ -217,6 +234,14 @@ static size_t first_point(const hs__lp *lp, int f) {
     return lo;
 }
 
+/* Is (a, b) on a boundary edge of face f (within 1e-9)? Edge 0 is b = 0,
+ * edge 1 a + b = 1, edge 2 a = 0 (topology.h). */
+static int on_boundary(const hs__topology *t, int32_t f, const double *ab) {
+    const int32_t *adj = t->adj + 3 * (size_t)f;
+    return (adj[0] < 0 && ab[1] <= 1e-9) || (adj[1] < 0 && ab[0] + ab[1] >= 1 - 1e-9) ||
+           (adj[2] < 0 && ab[0] <= 1e-9);
+}
+
 static void *corr_job(void *arg) {
     job *jb = arg;
     hs__lp *lp = jb->lp;
@@ -233,8 +258,48 @@ static void *corr_job(void *arg) {
             hs_closest_destroy(cl);
             if (st != HS_OK) { jb->st = st; return NULL; }
         } else {
-            for (size_t n = n0; n < n1; n++)
-                hs__closest_refine(lp->surf, P, lp->x + 3 * n, &lp->face[n], &lp->ab[2 * n], lp->reanchor_iters > 0 ? lp->reanchor_iters : 4, NULL);
+            const int iters = lp->reanchor_iters > 0 ? lp->reanchor_iters : 4;
+            double *dist = lp->corr_fallback > 0 ? hs__alloc(n1 - n0 + 1, sizeof(double), "re-anchoring") : NULL;
+            size_t far = 0;
+            for (size_t n = n0; n < n1; n++) {
+                double dn = hs__closest_refine(lp->surf, P, lp->x + 3 * n, &lp->face[n], &lp->ab[2 * n], iters, NULL);
+                /* (a point walked to the wrist opening is the forearm's: far by right) */
+                if (dist && on_boundary(lp->surf->topo, lp->face[n], &lp->ab[2 * n])) dn = 0;
+                /* looked up before at about this distance, in vain: not again */
+                if (dist && lp->corr_tried && lp->corr_tried[n] > 0 && dn < lp->corr_tried[n] + HS__CORR_RETRY) dn = 0;
+                if (dist) far += (dist[n - n0] = dn) > lp->corr_fallback;
+            }
+            /* (without the buffers the walked correspondences stand: still valid) */
+            const int nf = lp->surf->nf;
+            const int32_t *tri = lp->surf->topo->faces;
+            double *cen = far ? hs__alloc((size_t)nf * 3, sizeof(double), "re-anchoring") : NULL;
+            if (cen) {
+                for (int t = 0; t < nf; t++)
+                    for (int e = 0; e < 3; e++)
+                        cen[3 * t + e] = (P[3 * tri[3 * t] + e] + P[3 * tri[3 * t + 1] + e] + P[3 * tri[3 * t + 2] + e]) / 3;
+                for (size_t n = n0; n < n1; n++) {
+                    if (dist[n - n0] <= lp->corr_fallback) continue;
+                    const double *xn = lp->x + 3 * n;
+                    int best = 0;
+                    double bd = HUGE_VAL;
+                    for (int t = 0; t < nf; t++) {
+                        const double dx = cen[3 * t] - xn[0], dy = cen[3 * t + 1] - xn[1], dz = cen[3 * t + 2] - xn[2];
+                        const double d2 = dx * dx + dy * dy + dz * dz;
+                        if (d2 < bd) { bd = d2; best = t; }
+                    }
+                    int32_t face = best;
+                    double ab[2] = {1.0 / 3, 1.0 / 3};
+                    const double dq = hs__closest_refine(lp->surf, P, xn, &face, ab, 10, NULL);
+                    if (dq < dist[n - n0]) {
+                        lp->face[n] = face;
+                        lp->ab[2 * n] = ab[0];
+                        lp->ab[2 * n + 1] = ab[1];
+                    }
+                    if (lp->corr_tried) lp->corr_tried[n] = dq < dist[n - n0] ? 0 : dist[n - n0];
+                }
+            }
+            free(cen);
+            free(dist);
         }
     }
     return NULL;
@@ -263,14 +328,6 @@ hs_status hs__lp_init_correspondences(hs__lp *lp, int threads) {
     return run_frames(lp, 1, threads);
 }
 
-/* Is (a, b) on a boundary edge of face f (within 1e-9)? Edge 0 is b = 0,
- * edge 1 a + b = 1, edge 2 a = 0 (topology.h). */
-static int on_boundary(const hs__topology *t, int32_t f, const double *ab) {
-    const int32_t *adj = t->adj + 3 * (size_t)f;
-    return (adj[0] < 0 && ab[1] <= 1e-9) || (adj[1] < 0 && ab[0] + ab[1] >= 1 - 1e-9) ||
-           (adj[2] < 0 && ab[0] <= 1e-9);
-}
-
 static void trim_boundary(hs__lp *lp) {
     if (!lp->trim_boundary || lp->N == 0) return;
     if (!lp->trim_weight) {
@@ -290,6 +347,8 @@ static void trim_boundary(hs__lp *lp) {
 
 void hs__lp_reanchor(hs__lp *lp, int threads) {
     hs__lp_prepare_frames(lp, 0, lp->F, false);
+    if (lp->corr_fallback > 0 && !lp->corr_tried) /* (without it every far point is looked up each time) */
+        lp->corr_tried = hs__calloc(lp->N ? lp->N : 1, sizeof(double), "re-anchoring");
     run_frames(lp, 0, threads); /* refine-only jobs cannot fail */
     trim_boundary(lp);
 }

@@ -216,6 +216,10 @@ static void test_small_solver_matches_ceres(void) {
     lp.pose_prior_mean = x.m->pose_mean;
     lp.pose_prior_whiten = x.m->pose_whiten;
     lp.w_pose_learned = 8;
+    /* re-anchoring by walking alone: its k-d tree fallback (on by default)
+     * moves far correspondences between the runs below, and the progress
+     * check measures the solve from the walked start it was set on */
+    lp.corr_fallback = 0;
     CHECK_OK(hs__lp_init_correspondences(&lp, 1));
     const size_t N = lp.N, nth = (size_t)lp.F * lp.ndof;
     double *th0 = malloc(sizeof(double) * nth), *ab0 = malloc(sizeof(double) * 2 * N), b0[3];
@@ -436,7 +440,7 @@ static void test_fit_keypoint_outliers(void) {
     const char *frames[2] = {p[0], p[1]};
     hs_fit *fit = NULL;
     CHECK_OK(hs_fit_frames(m, frames, 2, NULL, NULL, NULL, &fit));
-    int distrusted = 0, right = 0, moved = 0;
+    int distrusted = 0, right = 0, moved = 0, low = 0, low_moved = 0;
     double w_moved = 0, w_kept = 0; /* sums of the weights */
     for (int f = 0; fit && f < 2; f++) {
         double w[HS_NUM_JOINTS];
@@ -457,6 +461,7 @@ static void test_fit_keypoint_outliers(void) {
             moved += is_moved;
             if (is_moved) w_moved += w[j]; else w_kept += w[j];
             if (w[j] < 0.5) { counted++; right += is_moved; }
+            if (w[j] < 0.9) { low++; low_moved += is_moved; }
         }
         CHECKF(n == counted, "frame %d: %d distrusted, %d weights below 1/2", f, n, counted);
         distrusted += counted;
@@ -466,12 +471,15 @@ static void test_fit_keypoint_outliers(void) {
     w_kept /= 2 * HS_NUM_JOINTS - moved;
     fprintf(stderr, "  %d keypoints moved 30-60 mm, mean weight %.2f (the others' %.3f); the fit distrusted %d, %d of "
             "them moved ones\n", moved, w_moved, w_kept, distrusted, right);
-    /* measured: 9 moved, mean weight 0.83, the others' 1.000; 1 distrusted,
-     * a moved one (least squares: all weights 1) */
+    /* measured: 9 moved, mean weight 0.85, the others' 1.000; 4 weighed
+     * below 0.9, all moved ones (0.50, 0.64, 0.74, 0.79), none below 1/2.
+     * (Before re-anchoring's k-d tree fallback: mean 0.83 and one below 1/2,
+     * a moved one; least squares: all weights 1.) */
     CHECKF(moved >= 4, "%d keypoints moved", moved);
     CHECKF(w_moved < 0.9, "the moved keypoints' mean weight %.3f", w_moved);
     CHECKF(w_kept > 0.98, "the other keypoints' mean weight %.3f", w_kept);
-    CHECKF(distrusted >= 1 && right >= distrusted - 1, "%d of %d distrusted keypoints were moved", right, distrusted);
+    CHECKF(low >= 3 && low_moved == low, "%d of the %d keypoints weighed below 0.9 were moved", low_moved, low);
+    CHECKF(right == distrusted, "%d of %d distrusted keypoints were moved", right, distrusted);
     /* the report names them */
     char rep[600];
     snprintf(rep, sizeof rep, "%s/kp_outliers_fit.json", root);
@@ -561,9 +569,12 @@ static void test_fit_bad_inputs(void) {
 }
 
 /* A frame whose pose fit is stuck with the hand turned: its start (IK from
- * the keypoints) turned -30 degrees about the hand's x axis, where this
- * frame's pose stage settles with the scan unexplained (median 4.5 mm
- * against 1.7 from its own start). The fit recognizes it by that residual
+ * the keypoints) turned -90 degrees about the hand's y axis, where this
+ * frame's pose stage settles with the scan unexplained. (Until
+ * re-anchoring looked far correspondences up again, -30 degrees about x
+ * was enough, median 4.5 mm against 1.7; now the pose stage recovers from
+ * that, from 90 degrees about x and from 45 about y or z, by itself.) The
+ * fit recognizes it by that residual
  * and refits it from other starts (fit_restart.c); it ends as well
  * explained as when it started right, and only that frame is marked, in
  * the internal result and through the public API. */
@@ -597,7 +608,7 @@ static void test_fit_restarts_stuck_frame(void) {
         hs__frames d;
         two_frames(m, "stuck", &d);
         if (turned) {
-            double w[3] = {-30 * 3.14159265358979 / 180, 0, 0}, Rl[9], R0[9], R1[9];
+            double w[3] = {0, -90 * 3.14159265358979 / 180, 0}, Rl[9], R0[9], R1[9];
             hs__rotvec_to_matrix(w, Rl);
             hs__rotvec_to_matrix(d.theta0 + 3, R0);
             hs__m3_mul(R0, Rl, R1);
@@ -679,6 +690,10 @@ static void test_frame_problem_matches_whole(void) {
         CHECK_OK(hs__lp_setup(&lp[i], x.m, x.surf, &x.t, &x.d, 3, x.m->basis_v, x.m->basis_l, x.m->skin_w, beta0));
         lp[i].w_kp = 300;
         lp[i].kp_robust = 2;
+        /* walking alone: the k-d tree fallback's jumps are discrete, so two
+         * runs that differ in their steps (the shared trust region) part
+         * further than the check below allows for the same problem */
+        lp[i].corr_fallback = 0;
         hs__lp_enable_stencil_memo(&lp[i], (size_t)64 << 20);
         CHECK_OK(hs__lp_init_correspondences(&lp[i], 1));
     }
@@ -696,6 +711,7 @@ static void test_frame_problem_matches_whole(void) {
     hs__lp sub;
     CHECK_OK(hs__lp_frame_problem(&lp[1], 1, &sub));
     CHECK(sub.F == 1 && sub.S == 1 && sub.N == n1);
+    CHECK(sub.corr_fallback == lp[1].corr_fallback && sub.robust_scale == lp[1].robust_scale);
     CHECK(sub.beta[1] == beta0[1] && sub.beta[2] == beta0[2]);
     CHECK_OK(hs__lp_stage(&sub, pose, 3, 8, "frame 1", &run));
     hs__lp_commit_frame_problem(&sub, &lp[1], 1);

@@ -270,7 +270,11 @@ static double true_surface_error(const hs_model *model, const hs_model *tmpl, co
 /* Learn a tiny problem end to end (synthetic subjects, complete clean
  * scans), then personalize held-out subjects: the learned model must fit
  * their true surfaces better than the template with a global scale. The
- * model also survives save -> load -> save byte for byte. */
+ * model also survives save -> load -> save byte for byte. 500 points per
+ * training frame: since re-anchoring looks far correspondences up again
+ * (learn_problem.h, corr_fallback) the template baseline's held-out fits
+ * reach 0.862 mm, and a model learned from 200 points per frame no longer
+ * beats it (0.872; before, 1.169 against 1.253); from 500, 0.811. */
 static void test_learn_end_to_end(void) {
     snprintf(tmp_root, sizeof tmp_root, "/tmp/hs_test_learn_XXXXXX");
     if (!mkdtemp(tmp_root)) { CHECK(0); return; }
@@ -292,7 +296,7 @@ static void test_learn_end_to_end(void) {
     hs_dataset *ds = NULL;
     CHECK_OK(hs_dataset_open(train, &ds));
     hs__frames d;
-    CHECK_OK(hs__frames_load_dataset(ds, tmpl, 200, NULL, NULL, hs__now(), &d));
+    CHECK_OK(hs__frames_load_dataset(ds, tmpl, 500, NULL, NULL, hs__now(), &d));
     hs_learn_options lo;
     memset(&lo, 0, sizeof lo);
     lo.size = sizeof lo;
