@@ -569,12 +569,11 @@ static void test_fit_bad_inputs(void) {
 }
 
 /* A frame whose pose fit is stuck with the hand turned: its start (IK from
- * the keypoints) turned -90 degrees about the hand's y axis, where this
+ * the keypoints) turned -60 degrees about the hand's x axis, where this
  * frame's pose stage settles with the scan unexplained. (Until
- * re-anchoring looked far correspondences up again, -30 degrees about x
- * was enough, median 4.5 mm against 1.7; now the pose stage recovers from
- * that, from 90 degrees about x and from 45 about y or z, by itself.) The
- * fit recognizes it by that residual
+ * re-anchoring looked far correspondences up again, -30 degrees was
+ * enough, median 4.5 mm against 1.7; now the pose stage recovers from that
+ * by itself.) The fit recognizes it by that residual
  * and refits it from other starts (fit_restart.c); it ends as well
  * explained as when it started right, and only that frame is marked, in
  * the internal result and through the public API. */
@@ -608,7 +607,7 @@ static void test_fit_restarts_stuck_frame(void) {
         hs__frames d;
         two_frames(m, "stuck", &d);
         if (turned) {
-            double w[3] = {0, -90 * 3.14159265358979 / 180, 0}, Rl[9], R0[9], R1[9];
+            double w[3] = {-60 * 3.14159265358979 / 180, 0, 0}, Rl[9], R0[9], R1[9];
             hs__rotvec_to_matrix(w, Rl);
             hs__rotvec_to_matrix(d.theta0 + 3, R0);
             hs__m3_mul(R0, Rl, R1);
