@@ -565,7 +565,8 @@ static double view_arc_deg(const char *folder, int subject, int frames) {
 }
 
 /* view_spread_deg: each subject's frames from within its own arc; without
- * it the views go all round (so the check can fail); the same seed's poses. */
+ * it the views go all round (so the check can fail); the joint angles are
+ * the same seed's. */
 static void test_view_spread(void) {
     hs_synth_options o = tu_synth_options(3, 6);
     o.clean = 1;
@@ -580,6 +581,21 @@ static void test_view_spread(void) {
         widest_all = fmax(widest_all, all);
     }
     CHECKF(widest_all > 120, "without a spread the views span only %.0f degrees", widest_all);
+    /* the same hand poses, only seen from elsewhere */
+    for (int f = 0; f < 6; f++) {
+        char pa[600], pb[600];
+        snprintf(pa, sizeof pa, "%s/subject_001/frame_%02d.json", tmpdir("vs_all"), f);
+        snprintf(pb, sizeof pb, "%s/subject_001/frame_%02d.json", tmpdir("vs_60"), f);
+        json_t *ra = load_json(pa), *rb = load_json(pb);
+        json_t *ta = ra ? json_object_get(json_object_get(json_object_get(ra, "ground_truth"), "pose"), "theta") : NULL;
+        json_t *tb = rb ? json_object_get(json_object_get(json_object_get(rb, "ground_truth"), "pose"), "theta") : NULL;
+        CHECK(ta && tb && json_array_size(ta) == json_array_size(tb) && json_array_size(ta) > 6);
+        for (size_t d = 6; ta && tb && d < json_array_size(ta); d++)
+            CHECKF(json_real_value(json_array_get(ta, d)) == json_real_value(json_array_get(tb, d)), "frame %d DOF %zu", f,
+                   d);
+        json_decref(ra);
+        json_decref(rb);
+    }
     o.view_spread_deg = 361;
     CHECK_ERR(hs_synth_dataset(tmpdir("vs_bad"), &o, NULL, NULL), HS_ERR_OUT_OF_RANGE);
     CHECK(strstr(hs_last_error(), "view_spread_deg is 361") != NULL);
