@@ -74,12 +74,12 @@ typedef struct hs__lp {
     /* Newton iterations of each re-anchoring's closest-point walk (0: 4) */
     int reanchor_iters;
     /* Re-anchoring: a point whose walked correspondence is farther than this
-     * (metres) is looked up again in a k-d tree of its frame's surface and
-     * moved there if that is closer (0: never). Walking finds the local
-     * closest point, and after a pose step that can be on the wrong side of
-     * a finger or on its neighbour, where the robust kernel then lets the
-     * point pull nothing (docs/learning.md, "Correspondences looked up
-     * again"). */
+     * (metres) is looked up again, a new walk from the face of its frame's
+     * posed mesh whose centroid is nearest, and moved there if that ends
+     * closer (0: never). Walking finds the local closest point, and after a
+     * pose step that can be on the wrong side of a finger or on its
+     * neighbour, where the robust kernel then lets the point pull nothing
+     * (docs/learning.md, "Correspondences looked up again"). */
     double corr_fallback;
     /* per point: the walked distance at which the last look-up found
      * nothing closer (0: none since), so a point that is far by right (noise,

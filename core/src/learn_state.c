@@ -22,10 +22,12 @@
 #define HS__W_SKIN_TEMPLATE 1.0
 #endif
 
-/* Re-anchoring's k-d tree fallback distance, metres. Held-out subjects
- * 1000-1019 from 2 frames, shipped models, PCA / joint: 1.405 / 1.388 mm
- * without it; 6 mm: 1.357 / 1.312; 4 mm: 1.328 / 1.286; 2.5 mm: 1.303 /
- * 1.261; 1.5 mm: 1.299 / 1.257 at 30 % more fit time (docs/learning.md). */
+/* Re-anchoring looks points farther than this up again (metres; learn_problem.h,
+ * corr_fallback). Held-out subjects 1000-1019 from 2 frames, the session-16
+ * models, PCA / joint (measured with a k-d tree look-up of every far point):
+ * 1.405 / 1.388 mm without; 6 mm: 1.357 / 1.312; 4 mm: 1.328 / 1.286;
+ * 2.5 mm: 1.303 / 1.261; 1.5 mm: 1.299 / 1.257 at 15 % more fit time
+ * (docs/learning.md). */
 #ifndef HS__CORR_FALLBACK
 #define HS__CORR_FALLBACK 0.0025
 #endif
@@ -242,6 +244,42 @@ static int on_boundary(const hs__topology *t, int32_t f, const double *ab) {
            (adj[2] < 0 && ab[0] <= 1e-9);
 }
 
+/* Frame points n0..n1 whose walk ended farther than corr_fallback (dist,
+ * per point, 0 for those not to look up), looked up again: a new walk from
+ * the face of the posed mesh P whose centroid is nearest, kept if it ends
+ * closer; a look-up in vain is remembered in corr_tried. Without the buffer
+ * the walked correspondences stand (still valid). */
+static void look_up_far(hs__lp *lp, const double *P, size_t n0, size_t n1, const double *dist) {
+    const int nf = lp->surf->nf;
+    const int32_t *tri = lp->surf->topo->faces;
+    double *cen = hs__alloc((size_t)nf * 3, sizeof(double), "re-anchoring");
+    if (!cen) return;
+    for (int t = 0; t < nf; t++)
+        for (int e = 0; e < 3; e++)
+            cen[3 * t + e] = (P[3 * tri[3 * t] + e] + P[3 * tri[3 * t + 1] + e] + P[3 * tri[3 * t + 2] + e]) / 3;
+    for (size_t n = n0; n < n1; n++) {
+        const double dn = dist[n - n0];
+        if (dn <= lp->corr_fallback) continue;
+        const double *xn = lp->x + 3 * n;
+        int32_t face = 0;
+        double best = HUGE_VAL;
+        for (int t = 0; t < nf; t++) {
+            const double dx = cen[3 * t] - xn[0], dy = cen[3 * t + 1] - xn[1], dz = cen[3 * t + 2] - xn[2];
+            const double d2 = dx * dx + dy * dy + dz * dz;
+            if (d2 < best) { best = d2; face = t; }
+        }
+        double ab[2] = {1.0 / 3, 1.0 / 3};
+        const double dq = hs__closest_refine(lp->surf, P, xn, &face, ab, 10, NULL);
+        if (dq < dn) {
+            lp->face[n] = face;
+            lp->ab[2 * n] = ab[0];
+            lp->ab[2 * n + 1] = ab[1];
+        }
+        if (lp->corr_tried) lp->corr_tried[n] = dq < dn ? 0 : dn;
+    }
+    free(cen);
+}
+
 static void *corr_job(void *arg) {
     job *jb = arg;
     hs__lp *lp = jb->lp;
@@ -269,36 +307,7 @@ static void *corr_job(void *arg) {
                 if (dist && lp->corr_tried && lp->corr_tried[n] > 0 && dn < lp->corr_tried[n] + HS__CORR_RETRY) dn = 0;
                 if (dist) far += (dist[n - n0] = dn) > lp->corr_fallback;
             }
-            /* (without the buffers the walked correspondences stand: still valid) */
-            const int nf = lp->surf->nf;
-            const int32_t *tri = lp->surf->topo->faces;
-            double *cen = far ? hs__alloc((size_t)nf * 3, sizeof(double), "re-anchoring") : NULL;
-            if (cen) {
-                for (int t = 0; t < nf; t++)
-                    for (int e = 0; e < 3; e++)
-                        cen[3 * t + e] = (P[3 * tri[3 * t] + e] + P[3 * tri[3 * t + 1] + e] + P[3 * tri[3 * t + 2] + e]) / 3;
-                for (size_t n = n0; n < n1; n++) {
-                    if (dist[n - n0] <= lp->corr_fallback) continue;
-                    const double *xn = lp->x + 3 * n;
-                    int best = 0;
-                    double bd = HUGE_VAL;
-                    for (int t = 0; t < nf; t++) {
-                        const double dx = cen[3 * t] - xn[0], dy = cen[3 * t + 1] - xn[1], dz = cen[3 * t + 2] - xn[2];
-                        const double d2 = dx * dx + dy * dy + dz * dz;
-                        if (d2 < bd) { bd = d2; best = t; }
-                    }
-                    int32_t face = best;
-                    double ab[2] = {1.0 / 3, 1.0 / 3};
-                    const double dq = hs__closest_refine(lp->surf, P, xn, &face, ab, 10, NULL);
-                    if (dq < dist[n - n0]) {
-                        lp->face[n] = face;
-                        lp->ab[2 * n] = ab[0];
-                        lp->ab[2 * n + 1] = ab[1];
-                    }
-                    if (lp->corr_tried) lp->corr_tried[n] = dq < dist[n - n0] ? 0 : dist[n - n0];
-                }
-            }
-            free(cen);
+            if (far) look_up_far(lp, P, n0, n1, dist);
             free(dist);
         }
     }
