@@ -122,7 +122,10 @@ if(HS_BUILD_TESTS)
   foreach(bad "keypoint-outliers;101;must be 0..100 \\(percent\\), got 101"
               "keypoint-outliers;abc;expects an integer, got 'abc'"
               "skin-smoothing;51;must be 0..50 \\(passes\\), got 51"
-              "skin-smoothing;-1;must be 0..50 \\(passes\\), got -1")
+              "skin-smoothing;-1;must be 0..50 \\(passes\\), got -1"
+              "view-spread;0;must be in \\(0, 360\\] \\(degrees\\), got 0"
+              "view-spread;400;must be in \\(0, 360\\] \\(degrees\\), got 400"
+              "view-spread;abc;expects a number, got 'abc'")
     list(GET bad 0 option)
     list(GET bad 1 value)
     list(GET bad 2 message)

@@ -301,11 +301,14 @@ static void *corr_job(void *arg) {
             size_t far = 0;
             for (size_t n = n0; n < n1; n++) {
                 double dn = hs__closest_refine(lp->surf, P, lp->x + 3 * n, &lp->face[n], &lp->ab[2 * n], iters, NULL);
-                /* (a point walked to the wrist opening is the forearm's: far by right) */
-                if (dist && on_boundary(lp->surf->topo, lp->face[n], &lp->ab[2 * n])) dn = 0;
-                /* looked up before at about this distance, in vain: not again */
-                if (dist && lp->corr_tried && lp->corr_tried[n] > 0 && dn < lp->corr_tried[n] + HS__CORR_RETRY) dn = 0;
-                if (dist) far += (dist[n - n0] = dn) > lp->corr_fallback;
+                if (!dist) continue;
+                /* not looked up: a point walked to the wrist opening (the
+                 * forearm's, far by right), or one looked up before at about
+                 * this distance in vain */
+                if (on_boundary(lp->surf->topo, lp->face[n], &lp->ab[2 * n]) ||
+                    (lp->corr_tried && lp->corr_tried[n] > 0 && dn < lp->corr_tried[n] + HS__CORR_RETRY))
+                    dn = 0;
+                far += (dist[n - n0] = dn) > lp->corr_fallback;
             }
             if (far) look_up_far(lp, P, n0, n1, dist);
             free(dist);

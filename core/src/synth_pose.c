@@ -134,6 +134,7 @@ void hs__synth_view_sample(hs__rng *r, double centre, double spread, double *rot
      * hand) to +50 degrees */
     const double two_pi = 2 * 3.14159265358979323846;
     double u = hs__rng_uniform(r);
+    /* (any azimuth drawn as before the spread existed: the same data, byte for byte) */
     double az = spread >= two_pi ? u * two_pi : centre + (u - 0.5) * spread;
     double el = hs__rng_range(r, -25 * DEG, 50 * DEG);
     double v[3] = {cos(el) * sin(az), sin(el), cos(el) * cos(az)};
