@@ -125,7 +125,10 @@ if(HS_BUILD_TESTS)
               "skin-smoothing;-1;must be 0..50 \\(passes\\), got -1"
               "view-spread;0;must be in \\(0, 360\\] \\(degrees\\), got 0"
               "view-spread;400;must be in \\(0, 360\\] \\(degrees\\), got 400"
-              "view-spread;abc;expects a number, got 'abc'")
+              "view-spread;abc;expects a number, got 'abc'"
+              "factored-shapes;1.5;must be in \\[0, 1\\] \\(the detail\\), got 1.5"
+              "factored-shapes;-0.1;must be in \\[0, 1\\] \\(the detail\\), got -0.1"
+              "factored-shapes;x;expects a number, got 'x'")
     list(GET bad 0 option)
     list(GET bad 1 value)
     list(GET bad 2 message)

@@ -9,7 +9,7 @@
  *                     [--clean] [--full] [--no-forearm] [--learn-weights] [--smoothness X] [--shape-prior X]
  *                     [--robust-scale M] [--skin-smoothing P] [--model-skin-smoothing P]
  *                     [--models MDIR] [--test-first 1000] [--oracle | --oracle-span] [--oracle-ref pca|joint]
- *                     [--view-spread DEG]
+ *                     [--view-spread DEG] [--factored-shapes DETAIL]
  * Data is synthesized into DIR/train_* and DIR/test_* if not there yet.
  * --models MDIR: each learned model is saved as MDIR/<method>_k<K>.hsm, and
  * one already there is loaded instead of learned (to evaluate fitting
@@ -81,6 +81,10 @@ static int g_per_frame = 0;                  /* --per-frame: a FRAME line per fi
 static double g_view_spread = 0;             /* --view-spread: the training subjects' views (degrees); the
                                                 held-out ones are seen from anywhere as always */
 
+static double g_factored = -1;              /* --factored-shapes: the detail of a factored population
+                                                (training and held-out alike; < 0: the default one) */
+static char g_pop_tag[32] = "";              /* "_fs<detail>" in the data folders' names with it */
+
 static void synth(const char *dir, int subjects, int frames, int first, int clean, int full, int no_forearm,
                   double view_spread) {
     if (exists(dir)) return;
@@ -99,6 +103,10 @@ static void synth(const char *dir, int subjects, int frames, int first, int clea
     o.keypoint_outlier_percent = g_kp_outliers;
     o.skin_smoothing = g_skin_smoothing;
     o.view_spread_deg = view_spread;
+    if (g_factored >= 0) {
+        o.factored_shapes = 1;
+        o.shape_detail = g_factored;
+    }
     double t0 = bench_now();
     if (hs_synth_dataset(dir, &o, NULL, NULL) != HS_OK) {
         fprintf(stderr, "synth %s: %s\n", dir, hs_last_error());
@@ -381,7 +389,7 @@ static void oracle(const char *data, const hs_model *ref, const hs_model *tmpl, 
     }
     for (int s = 0; s < subjects; s++) {
         char dir[1024];
-        snprintf(dir, sizeof dir, "%s/oracle_subject%d_f6", data, first + s);
+        snprintf(dir, sizeof dir, "%s/oracle_subject%d_f6%s", data, first + s, g_pop_tag);
         synth(dir, 1, 6, first + s, 1, 1, 0, 0);
         hs_dataset *ds = NULL;
         hs__frames d;
@@ -463,6 +471,7 @@ int main(int argc, char **argv) {
         else if (!strcmp(argv[i], "--models") && i + 1 < argc) models_dir = argv[++i];
         else if (!strcmp(argv[i], "--per-frame")) g_per_frame = 1;
         else if (!strcmp(argv[i], "--view-spread") && i + 1 < argc) g_view_spread = atof(argv[++i]);
+        else if (!strcmp(argv[i], "--factored-shapes") && i + 1 < argc) g_factored = atof(argv[++i]);
         else if (!strcmp(argv[i], "--oracle")) oracle_mode = 1;
         else if (!strcmp(argv[i], "--oracle-span")) oracle_mode = 2;
         else if (!strcmp(argv[i], "--oracle-ref") && i + 1 < argc) oracle_ref = argv[++i];
@@ -477,6 +486,10 @@ int main(int argc, char **argv) {
     if (g_kp_noise != 0) { snprintf(part, sizeof part, "_kp%g", g_kp_noise); strcat(tag, part); }
     if (g_kp_outliers != 0) { snprintf(part, sizeof part, "_kpo%d", g_kp_outliers); strcat(tag, part); }
     if (g_skin_smoothing != 0) { snprintf(part, sizeof part, "_skin%d", g_skin_smoothing); strcat(tag, part); }
+    if (g_factored >= 0) {
+        snprintf(g_pop_tag, sizeof g_pop_tag, "_fs%g", g_factored);
+        strcat(tag, g_pop_tag);
+    }
     char vs_tag[32] = "";
     if (g_view_spread > 0 && g_view_spread < 360) snprintf(vs_tag, sizeof vs_tag, "_vs%g", g_view_spread);
     snprintf(train, sizeof train, "%s/train_s%d_f%d%s%s%s%s", data, S, F, clean ? "_clean" : "", full ? "_full" : "", tag,

@@ -120,7 +120,8 @@ class hs_synth_options(ctypes.Structure):
                 ("full_points", ctypes.c_int), ("left_fraction_percent", ctypes.c_int),
                 ("first_subject", ctypes.c_int), ("no_forearm", ctypes.c_int),
                 ("no_wall", ctypes.c_int), ("keypoint_outlier_percent", ctypes.c_int),
-                ("skin_smoothing", ctypes.c_int), ("view_spread_deg", ctypes.c_double)]
+                ("skin_smoothing", ctypes.c_int), ("view_spread_deg", ctypes.c_double),
+                ("factored_shapes", ctypes.c_int), ("shape_detail", ctypes.c_double)]
 
 
 def _options(cls, **kw):

@@ -16,7 +16,7 @@ static void help(FILE *f) {
             "usage: handshape synth OUT_FOLDER [--subjects N] [--frames F] [--seed S] [--clean] [--full]\n"
             "                       [--noise X] [--keypoint-noise M] [--keypoint-outliers P]\n"
             "                       [--first-subject I] [--left P] [--skin-smoothing P]\n"
-            "                       [--view-spread DEG] [--no-forearm] [--no-wall]\n\n"
+            "                       [--view-spread DEG] [--factored-shapes DETAIL] [--no-forearm] [--no-wall]\n\n"
             "Writes a synthetic dataset: OUT_FOLDER/subject_XXX/frame_YY.json + .png (16-bit depth, mm)\n"
             "with ground truth (true pose, keypoints, the posed true surface frame_YY_true.ply, the\n"
             "subject's neutral_true.ply and shape parameters).\n\n"
@@ -37,6 +37,10 @@ static void help(FILE *f) {
             "  --view-spread DEG   azimuths about the finger axis each subject is seen from (default\n"
             "                      360: any; > 0): with less, each subject has a side of its own\n"
             "                      (palm, back, a side) and its other side is never seen\n"
+            "  --factored-shapes DETAIL  shapes from six shared factors (breadth, thickness, palm and\n"
+            "                      finger length, knuckles, fingertips) and the hand length, each bone's\n"
+            "                      own deviation scaled by DETAIL (0..1; 0: none) instead of ~150 shape\n"
+            "                      parameters drawn on their own\n"
             "  --no-forearm        do not render the forearm\n"
             "  --no-wall           empty background instead of a wall at 1.0-1.5 m\n");
 }
@@ -134,6 +138,14 @@ int cli_synth(int argc, char **argv) {
                         o.view_spread_deg);
                 return 2;
             }
+        } else if (!strcmp(a, "--factored-shapes") && has) {
+            if (!parse_double(argv[++i], a, &o.shape_detail)) return 2;
+            if (!(o.shape_detail >= 0 && o.shape_detail <= 1)) {
+                fprintf(stderr, "handshape synth: --factored-shapes must be in [0, 1] (the detail), got %g\n",
+                        o.shape_detail);
+                return 2;
+            }
+            o.factored_shapes = 1;
         } else if (!strcmp(a, "--first-subject") && has) {
             if (!parse_int(argv[++i], a, &o.first_subject)) return 2;
         } else if (!strcmp(a, "--left") && has) {

@@ -574,6 +574,15 @@ typedef struct hs_synth_options {
                                    of its own (palm, back, a side) and its frames are seen from within
                                    +-view_spread_deg/2 of it, so each hand's other side is never seen:
                                    training data where completing each subject alone fails */
+    int factored_shapes;        /* 1: the subjects' shapes vary along six shared factors (breadth,
+                                   thickness, palm length, finger length, knuckle height, fingertip
+                                   fullness) and the hand length, each shape parameter's own deviation
+                                   scaled by shape_detail: a population about as low-dimensional as a
+                                   K-component model. 0 (default): every parameter (~150: each bone's
+                                   length, widths, thicknesses) drawn on its own */
+    double shape_detail;        /* with factored_shapes: 0..1, the scale of each parameter's own
+                                   deviation (0: none; 1: as wide as in the default population); must
+                                   be 0 without factored_shapes */
 } hs_synth_options;
 
 

@@ -122,6 +122,13 @@ static hs_status check_opt(const hs_synth_options *in, hs_synth_options *o) {
     if (o->view_spread_deg == 0) o->view_spread_deg = 360;
     RANGE(isfinite(o->view_spread_deg) && o->view_spread_deg > 0 && o->view_spread_deg <= 360,
           "%s: view_spread_deg is %g (must be in [0, 360])", fn, o->view_spread_deg);
+    RANGE(o->factored_shapes == 0 || o->factored_shapes == 1, "%s: factored_shapes is %d (must be 0 or 1)", fn,
+          o->factored_shapes);
+    RANGE(isfinite(o->shape_detail) && o->shape_detail >= 0 && o->shape_detail <= 1,
+          "%s: shape_detail is %g (must be in [0, 1])", fn, o->shape_detail);
+    RANGE(o->factored_shapes || o->shape_detail == 0,
+          "%s: shape_detail is %g but factored_shapes is 0 (the detail scales the factored population's "
+          "own deviations)", fn, o->shape_detail);
     RANGE(o->left_fraction_percent >= 0 && o->left_fraction_percent <= 100,
           "%s: left_fraction_percent is %d (must be 0..100)", fn, o->left_fraction_percent);
     RANGE(o->first_subject >= 0 && o->first_subject <= 100000000 - o->subjects,
@@ -516,6 +523,10 @@ static hs_status write_recipe(gen *g, const char *folder) {
     json_object_set_new(r, "left_fraction_percent", json_integer(o->left_fraction_percent));
     json_object_set_new(r, "skin_smoothing", json_integer(o->skin_smoothing));
     json_object_set_new(r, "view_spread_deg", json_real(o->view_spread_deg));
+    if (o->factored_shapes) { /* only then, so the default population's recipe is as it was */
+        json_object_set_new(r, "factored_shapes", json_true());
+        json_object_set_new(r, "shape_detail", json_real(o->shape_detail));
+    }
     json_object_set_new(r, "forearm", json_boolean(!o->no_forearm));
     json_object_set_new(r, "wall", json_boolean(!o->no_wall));
     json_object_set_new(r, "true_surface_vertices", json_integer(g->d.nv));
@@ -574,7 +585,8 @@ hs_status hs_synth_dataset(const char *folder, const hs_synth_options *opt, hs_p
         char sname[32];
         padded(sname, sizeof sname, "subject_", gi, sw);
         hs__synth_params p;
-        hs__synth_params_sample(o->seed, gi, &p);
+        if (o->factored_shapes) hs__synth_params_sample_factored(o->seed, gi, o->shape_detail, &p);
+        else hs__synth_params_sample(o->seed, gi, &p);
         hs__synth_subject_free(&subj);
         if ((st = hs__synth_subject_build(&g->t, &g->d, &p, &subj)) != HS_OK) goto done;
         hs__rng hr;

@@ -122,6 +122,9 @@ typedef struct hs__synth_subject {
 
 /* Draw the parameters of subject `index` from the dataset seed. */
 void hs__synth_params_sample(uint64_t seed, int index, hs__synth_params *p);
+/* The same from six shared factors, each parameter's own deviation scaled
+ * by detail in [0, 1] (hs_synth_options.factored_shapes). */
+void hs__synth_params_sample_factored(uint64_t seed, int index, double detail, hs__synth_params *p);
 /* Deform the dense template (and the template joints) with p. */
 hs_status hs__synth_subject_build(const hs__template_data *t, const hs__synth_dense *d,
                                   const hs__synth_params *p, hs__synth_subject *out);

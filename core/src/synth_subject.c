@@ -271,6 +271,62 @@ void hs__synth_params_sample(uint64_t seed, int index, hs__synth_params *p) {
     p->width0[0] = p->width1[0] = p->thick0[0] = p->thick1[0] = 1.0;
 }
 
+/* The factored population (hs_synth_options.factored_shapes): where the
+ * sampler above draws ~150 parameters independently (widths, thicknesses
+ * and lengths of every bone on their own), measured hands vary mostly
+ * along a few shared factors: a broad hand has broad fingers, a thick palm
+ * thick fingers. Here six factors set every parameter -- breadth (palm and
+ * finger widths), thickness (palm back and front, fingers), palm length,
+ * finger length, knuckle height and fingertip fullness -- besides the hand
+ * length, and each parameter's own deviation of the independent population
+ * is kept scaled by `detail` (0: none; 1: as wide as there). The knuckles'
+ * widths are fixed. Every draw is made whatever `detail`, so one seed gives
+ * the same factors at any detail. Used to measure what the learners gain
+ * when the population is as low-dimensional as a K-component model
+ * (docs/learning.md, "A population of few factors"). */
+void hs__synth_params_sample_factored(uint64_t seed, int index, double detail, hs__synth_params *p) {
+    hs__rng r;
+    hs__rng_seed(&r, seed, (uint64_t)index, 0x5ab1ec7ull, 0);
+    memset(p, 0, sizeof *p);
+    const double D = detail;
+    p->hand_length = hs__rng_range(&r, 0.155, 0.205);
+    double zb = hs__rng_range(&r, -1, 1), zt = hs__rng_range(&r, -1, 1), zl = hs__rng_range(&r, -1, 1),
+           zf = hs__rng_range(&r, -1, 1);
+    /* a parameter's own deviation from 1, drawn over [lo, hi] and scaled by D */
+#define OWN(lo, hi) (1.0 + D * (hs__rng_range(&r, lo, hi) - 1.0))
+    p->palm_width_wrist = (1 + 0.12 * zb) * OWN(0.97, 1.03);
+    p->palm_width_knuckles = (1 + 0.13 * zb) * OWN(0.97, 1.03);
+    p->palm_length = (1 + 0.10 * zl) * OWN(0.97, 1.03);
+    p->palm_thick_dorsal = (1 + 0.17 * zt) * OWN(0.97, 1.03);
+    p->palm_thick_palmar = (1 + 0.25 * zt) * OWN(0.97, 1.03);
+    double fw = (1 + 0.18 * zb) * OWN(0.97, 1.03), ft = (1 + 0.18 * zt) * OWN(0.97, 1.03);
+    double kh = hs__rng_range(&r, 0.0, 1.0), tf = hs__rng_range(&r, 0.0, 0.25);
+    for (int d = 0; d < 5; d++) {
+        double dl = (1 + 0.10 * zf) * OWN(0.97, 1.03);
+        double dw = fw * OWN(0.93, 1.07), dt = ft * OWN(0.93, 1.07);
+        int j0 = d == 0 ? HS__J_THUMB : HS__J_INDEX + 5 * (d - 1);
+        int nseg = d == 0 ? 4 : 5;
+        for (int s = 0; s < nseg; s++) {
+            int j = j0 + s;
+            p->bone_scale[j] = (s == 0 && d > 0) ? 1.0 : dl * OWN(0.93, 1.07);
+            p->width0[j] = dw * OWN(0.95, 1.05);
+            /* the taper's own deviation about the independent population's mean, 0.96 */
+            p->width1[j] = p->width0[j] * (0.96 + D * (hs__rng_range(&r, 0.86, 1.06) - 0.96));
+            p->thick0[j] = dt * OWN(0.95, 1.05);
+            p->thick1[j] = p->thick0[j] * (0.96 + D * (hs__rng_range(&r, 0.86, 1.06) - 0.96));
+            if (s == 1 || s == 2) { /* the knuckles, as above */
+                int mcp = s == 1;
+                p->knuckle_height[j] = kh * (mcp ? 0.0025 : 0.0015) * OWN(0.6, 1.4);
+                p->knuckle_sigma[j] = mcp ? 0.007 : 0.0045;
+            }
+        }
+        p->tip_fullness[d] = tf * OWN(0.7, 1.3);
+    }
+#undef OWN
+    p->bone_scale[0] = 1.0;
+    p->width0[0] = p->width1[0] = p->thick0[0] = p->thick1[0] = 1.0;
+}
+
 /* ---- the deformation ------------------------------------------------------------ */
 
 static double smooth01(double t) {

@@ -605,6 +605,62 @@ static void test_view_spread(void) {
     CHECK_ERR(hs_synth_dataset(tmpdir("vs_bad"), &o, NULL, NULL), HS_ERR_OUT_OF_RANGE);
 }
 
+/* factored_shapes: at detail 0 every bone of every digit gets the same
+ * width and thickness scale (the shared factors) where the default
+ * population draws each on its own (so the check can fail); the detail
+ * brings each parameter's own deviation back, within its scaled range;
+ * the recipe records it and bad values are refused by name. */
+static int widths_shared(const hs__synth_params *p) {
+    for (int j = 2; j < HS_NUM_JOINTS; j++)
+        if (p->width0[j] != p->width0[1] || p->thick0[j] != p->thick0[1]) return 0;
+    return 1;
+}
+
+static void test_factored_shapes(void) {
+    int shared_default = 0;
+    for (int s = 0; s < 8; s++) {
+        hs__synth_params a, b, c;
+        hs__synth_params_sample(1, s, &a);
+        hs__synth_params_sample_factored(1, s, 0, &b);
+        hs__synth_params_sample_factored(1, s, 0.5, &c);
+        shared_default += widths_shared(&a);
+        CHECKF(widths_shared(&b), "subject %d: detail 0 but the bones' widths differ", s);
+        CHECKF(!widths_shared(&c), "subject %d: detail 0.5 but every bone has the same width", s);
+        CHECK(c.hand_length == b.hand_length);
+        for (int j = 1; j < HS_NUM_JOINTS; j++) {
+            /* own deviations at 0.5: half of fw's 3 %, the digit's 7 % and the bone's 5 %
+               (at detail 1 up to 0.86 .. 1.16) */
+            double r = c.width0[j] / b.width0[j];
+            CHECKF(r > 0.92 && r < 1.08, "subject %d joint %d: width %.3f of detail 0's", s, j, r);
+        }
+    }
+    CHECKF(shared_default == 0, "%d default subjects with every bone's width alike", shared_default);
+
+    hs_synth_options o = tu_synth_options(2, 1);
+    o.clean = 1;
+    o.factored_shapes = 1;
+    o.shape_detail = 0.3;
+    CHECK_OK(hs_synth_dataset(tmpdir("fs_03"), &o, NULL, NULL));
+    char path[600];
+    snprintf(path, sizeof path, "%s/synth.json", tmpdir("fs_03"));
+    json_t *r = load_json(path);
+    CHECK(r && json_is_true(json_object_get(r, "factored_shapes")));
+    CHECK(r && json_real_value(json_object_get(r, "shape_detail")) == 0.3);
+    json_decref(r);
+    o.shape_detail = 1.5;
+    CHECK_ERR(hs_synth_dataset(tmpdir("fs_bad"), &o, NULL, NULL), HS_ERR_OUT_OF_RANGE);
+    CHECK(strstr(hs_last_error(), "shape_detail is 1.5") != NULL);
+    o.shape_detail = NAN;
+    CHECK_ERR(hs_synth_dataset(tmpdir("fs_bad"), &o, NULL, NULL), HS_ERR_OUT_OF_RANGE);
+    o.shape_detail = 0.3;
+    o.factored_shapes = 2;
+    CHECK_ERR(hs_synth_dataset(tmpdir("fs_bad"), &o, NULL, NULL), HS_ERR_OUT_OF_RANGE);
+    CHECK(strstr(hs_last_error(), "factored_shapes is 2") != NULL);
+    o.factored_shapes = 0;
+    CHECK_ERR(hs_synth_dataset(tmpdir("fs_bad"), &o, NULL, NULL), HS_ERR_OUT_OF_RANGE);
+    CHECK(strstr(hs_last_error(), "but factored_shapes is 0") != NULL);
+}
+
 typedef struct cancel_state { int calls, stop_at; } cancel_state;
 static int cancel_cb(void *user, const hs_progress *p) {
     cancel_state *c = user;
@@ -657,6 +713,7 @@ int main(void) {
     RUN(test_keypoints);
     RUN(test_keypoint_outliers);
     RUN(test_view_spread);
+    RUN(test_factored_shapes);
     RUN(test_cancel);
     tu_rm_rf(g_root);
     return test_summary();
