@@ -35,12 +35,16 @@
 /* Stuck: above this many times the level. The pose stages of 320 validation
  * frames (3000-3019, 5000-5039, 9000-9099; PCA and joint models) stay below
  * 1.3 times it but for a few: 1.4-1.7 (some of them turned hands), and 2.4-2.6
- * for a hand turned entirely. At 1.3 rather than 1.5 two more validation
- * frames of the learned models were refitted, both better; at 1.15
- * eighteen more, 4 of them worse, and the mean fit time went from ~110 to
- * 170-200 ms (docs/learning.md). */
+ * for a hand turned entirely. Session 13 flagged at 1.3, which then refitted
+ * two more validation frames than 1.5, both better. Since re-anchoring looks
+ * far correspondences up again (learn_state.c) 1.3 and 1.5 give the same
+ * fits on all those frames, on the standard test subjects and on 5000-5039
+ * from one frame, and 1.5 flags fewer frames for nothing: mean fits 3-30 ms
+ * faster from 2 frames, 60-80 instead of 115-126 ms from one (docs/learning.md,
+ * session 18). 1.15 refits 13 more frames for 0.001-0.002 mm at 50-60 ms
+ * more; without restarts 9000-9099 loses 0.02-0.04 mm. */
 #ifndef HS__FIT_STUCK_FACTOR
-#define HS__FIT_STUCK_FACTOR 1.3
+#define HS__FIT_STUCK_FACTOR 1.5
 #endif
 /* Another start is kept when its pose stage leaves the frame below where it
  * was and either below this many times the level (it then looks like its
