@@ -621,8 +621,18 @@ class HANDSHAPE_OT_fit(_LibraryOperator, bpy.types.Operator):
     bl_label = "Fit Selected Scans"
     bl_options = {'REGISTER', 'UNDO'}
 
-    iterations: IntProperty(name="Iterations", default=10, min=1, max=1000)
-    max_points: IntProperty(name="Points per frame", default=1000, min=10, max=100000)
+    # An artist fits a user once, so the defaults buy accuracy with time: 3000
+    # points per frame fit held-out hands 0.04-0.08 mm closer than the
+    # library's 1000 (standard joint model, 2 frames: 1.263 -> 1.183 mm) in
+    # ~0.35 s instead of ~0.11; 5000 are no better. One iteration per round
+    # is the library's own: 10 gained 0.016 mm at twice the time
+    # (docs/learning.md, "Points per frame in the fit").
+    iterations: IntProperty(name="Iterations", default=1, min=1, max=1000,
+                            description="Solver iterations per round (1, the library's default; more "
+                                        "cost time for little)")
+    max_points: IntProperty(name="Points per frame", default=3000, min=10, max=100000,
+                            description="Scan points per frame the fit uses: more fit more closely, "
+                                        "up to ~3000 (1000, the library's default, is ~3x faster)")
 
     @classmethod
     def poll(cls, context):

@@ -22,7 +22,8 @@ static void help(FILE *f) {
             "                     scan's camera coordinates\n"
             "  --level L          subdivision level of the exported mesh (default 2)\n"
             "  --animation        add the preview animation to the glTF\n"
-            "  --points N         points per frame (default 1000)\n"
+            "  --points N         points per frame (default 1000; up to ~3000 fit more closely,\n"
+            "                     at ~3x the time)\n"
             "  --iterations I     solver iterations per round (default 1; at most 28 rounds, 48 when the\n"
             "                     keypoints are reweighed for their noise)\n");
 }
