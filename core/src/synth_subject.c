@@ -282,7 +282,7 @@ void hs__synth_params_sample(uint64_t seed, int index, hs__synth_params *p) {
  * is kept scaled by `detail` (0: none; 1: as wide as there). The knuckles'
  * widths are fixed. Every draw is made whatever `detail`, so one seed gives
  * the same factors at any detail. Used to measure what the learners gain
- * when the population is as low-dimensional as a K-component model
+ * when the population is about as low-dimensional as a K-component model
  * (docs/learning.md, "A population of few factors"). */
 void hs__synth_params_sample_factored(uint64_t seed, int index, double detail, hs__synth_params *p) {
     hs__rng r;
