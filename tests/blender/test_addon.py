@@ -74,3 +74,20 @@ def test_progress_cancel(tmp_path):
         binding.synth_dataset(str(tmp_path / "c"), subjects=2, frames_per_subject=3, progress=cb)
     assert ei.value.cancelled
     assert len(calls) == 2 and calls[0]["stage"]
+
+
+def test_synth_options_layout(tmp_path):
+    """The binding's hs_synth_options ends as the C struct does: its last
+    fields reach the library (the recipe records them) and a bad one is
+    refused by name, not read from the wrong offset."""
+    import json
+    d = tmp_path / "fs"
+    binding.synth_dataset(str(d), subjects=1, frames_per_subject=1, clean=True,
+                          view_spread_deg=90.0, factored_shapes=1, shape_detail=0.25)
+    recipe = json.loads((d / "synth.json").read_text())
+    assert recipe["view_spread_deg"] == 90.0
+    assert recipe["factored_shapes"] is True and recipe["shape_detail"] == 0.25
+    with pytest.raises(binding.HandshapeError) as ei:
+        binding.synth_dataset(str(tmp_path / "bad"), subjects=1, frames_per_subject=1,
+                              shape_detail=0.5)
+    assert "but factored_shapes is 0" in str(ei.value)
