@@ -258,9 +258,8 @@ void hs__synth_params_sample(uint64_t seed, int index, hs__synth_params *p) {
             p->width1[j] = p->width0[j] * hs__rng_range(&r, 0.86, 1.06);
             p->thick0[j] = dt * hs__rng_range(&r, 0.95, 1.05);
             p->thick1[j] = p->thick0[j] * hs__rng_range(&r, 0.86, 1.06);
-            int knuckle = (d > 0 && (s == 1 || s == 2)) || (d == 0 && (s == 1 || s == 2));
-            if (knuckle) {
-                int mcp = (d > 0 && s == 1) || (d == 0 && s == 1);
+            if (s == 1 || s == 2) { /* the knuckles: segment 1 is the MCP joint (the thumb's too) */
+                int mcp = s == 1;
                 p->knuckle_height[j] = kh * (mcp ? 0.0025 : 0.0015) * hs__rng_range(&r, 0.6, 1.4);
                 p->knuckle_sigma[j] = mcp ? hs__rng_range(&r, 0.005, 0.009) : hs__rng_range(&r, 0.003, 0.006);
             }

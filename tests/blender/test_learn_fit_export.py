@@ -293,8 +293,8 @@ def test_fit_distrusts_lost_keypoints(clean_scene, model_k3, tmp_path):
     assert wrong <= 1, "%d of %d distrusted keypoints were not moved" % (wrong, distrusted)
     assert moved_w and sum(moved_w) / len(moved_w) < 0.9, moved_w
     assert sum(kept_w) / len(kept_w) > 0.98, kept_w
-    # the same fit through the operator (its default is 10 iterations per
-    # round, the binding's the library's 1): the same keypoints distrusted
+    # the same fit through the operator, pinned to the binding's settings
+    # (the operator defaults to 3000 points): the same keypoints distrusted
     scans = _fit_subject(lost, model_k3, "subject_000", max_points=300, iterations=1)
     summary = bpy.context.scene.handshape.last_fit_summary
     if distrusted:

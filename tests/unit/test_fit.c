@@ -216,7 +216,7 @@ static void test_small_solver_matches_ceres(void) {
     lp.pose_prior_mean = x.m->pose_mean;
     lp.pose_prior_whiten = x.m->pose_whiten;
     lp.w_pose_learned = 8;
-    /* re-anchoring by walking alone: its k-d tree fallback (on by default)
+    /* re-anchoring by walking alone: its look-up of far points (on by default)
      * moves far correspondences between the runs below, and the progress
      * check measures the solve from the walked start it was set on */
     lp.corr_fallback = 0;
@@ -473,7 +473,7 @@ static void test_fit_keypoint_outliers(void) {
             "them moved ones\n", moved, w_moved, w_kept, distrusted, right);
     /* measured: 9 moved, mean weight 0.85, the others' 1.000; 4 weighed
      * below 0.9, all moved ones (0.50, 0.64, 0.74, 0.79), none below 1/2.
-     * (Before re-anchoring's k-d tree fallback: mean 0.83 and one below 1/2,
+     * (Before re-anchoring looked far points up again: mean 0.83 and one below 1/2,
      * a moved one; least squares: all weights 1.) */
     CHECKF(moved >= 4, "%d keypoints moved", moved);
     CHECKF(w_moved < 0.9, "the moved keypoints' mean weight %.3f", w_moved);
@@ -689,7 +689,7 @@ static void test_frame_problem_matches_whole(void) {
         CHECK_OK(hs__lp_setup(&lp[i], x.m, x.surf, &x.t, &x.d, 3, x.m->basis_v, x.m->basis_l, x.m->skin_w, beta0));
         lp[i].w_kp = 300;
         lp[i].kp_robust = 2;
-        /* walking alone: the k-d tree fallback's jumps are discrete, so two
+        /* walking alone: the look-up's jumps are discrete, so two
          * runs that differ in their steps (the shared trust region) part
          * further than the check below allows for the same problem */
         lp[i].corr_fallback = 0;
