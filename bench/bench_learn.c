@@ -132,7 +132,24 @@ typedef struct eval_acc {
     int subjects;
     double joint_sum; /* |L(beta) - true neutral joint|, summed */
     int joint_n;
+    double bias_sum; /* signed distance of the true neutral surface to the fitted neutral, summed */
+    size_t bias_n;
 } eval_acc;
+
+/* The signed distances of the true neutral surface g to the neutral shape V,
+ * summed, and added to *sum (their count to *n): > 0 where the true surface
+ * lies outside, so a mean > 0 says the shape is too thin. */
+static double signed_sum(const hs_surface *surf, const double *V, size_t nv3, const hs__cloud *g, double *sum,
+                         size_t *n) {
+    double *sd = malloc(sizeof(double) * (g->n + 1)), t = 0;
+    if (sd && hs__surface_signed_distances(surf, V, nv3, g->xyz, g->n, sd) == HS_OK) {
+        for (size_t q = 0; q < g->n; q++) t += sd[q];
+        *sum += t;
+        *n += g->n;
+    }
+    free(sd);
+    return t;
+}
 
 /* Fit the model to test subjects s0 .. s1-1 (their first frames) and pool
  * the distances into acc. */
@@ -208,10 +225,12 @@ static void evaluate_into(const hs_model *model, const hs_dataset *test, int s0,
             hs__shape_eval(model, res.beta, Vn, NULL);
             ne = realloc(ne, sizeof(double) * (nne + gn.n));
             hs__surface_distances(surf, Vn, 3 * (size_t)model->nv, gn.xyz, gn.n, ne + nne);
+            double bias = signed_sum(surf, Vn, 3 * (size_t)model->nv, &gn, &acc->bias_sum, &acc->bias_n);
             if (g_per_frame) {
                 double sum = 0;
                 for (size_t q = 0; q < gn.n; q++) sum += ne[nne + q];
-                printf("SUBJECT %d neutral_mean=%.4f beta", s, gn.n ? 1e3 * sum / (double)gn.n : 0.0);
+                printf("SUBJECT %d neutral_mean=%.4f neutral_bias=%.4f beta", s, gn.n ? 1e3 * sum / (double)gn.n : 0.0,
+                       gn.n ? 1e3 * bias / (double)gn.n : 0.0);
                 for (int k = 1; k < model->K; k++) printf(" %.3f", res.beta[k]);
                 printf("\n");
             }
@@ -234,6 +253,7 @@ static void report(eval_acc *acc, int K, int frames, const char *label) {
     size_t npe = acc->npe, nte = acc->nte, nne = acc->nne;
     double t_fit = acc->t_fit;
     int subjects = acc->subjects > 0 ? acc->subjects : 1;
+    double bias = acc->bias_n ? 1e3 * acc->bias_sum / (double)acc->bias_n : 0.0;
     double m1, md1, p1, m2, md2, p2, m3, md3, p3;
     hs__stats(pe, npe, &m1, &md1, &p1);
     hs__stats(te, nte, &m2, &md2, &p2);
@@ -244,9 +264,13 @@ static void report(eval_acc *acc, int K, int frames, const char *label) {
            1e3 * t_fit / subjects);
     /* one machine-readable line for tools/experiments_report.py */
     printf("RESULT method=%s K=%d test_frames=%d scan_mean=%.4f scan_median=%.4f scan_p95=%.4f posed_mean=%.4f "
-           "posed_median=%.4f posed_p95=%.4f neutral_mean=%.4f neutral_median=%.4f neutral_p95=%.4f fit_ms=%.1f\n",
+           "posed_median=%.4f posed_p95=%.4f neutral_mean=%.4f neutral_median=%.4f neutral_p95=%.4f fit_ms=%.1f "
+           "neutral_bias=%.4f\n",
            label, K, frames, 1e3 * m1, 1e3 * md1, 1e3 * p1, 1e3 * m2, 1e3 * md2, 1e3 * p2, 1e3 * m3, 1e3 * md3,
-           1e3 * p3, 1e3 * t_fit / subjects);
+           1e3 * p3, 1e3 * t_fit / subjects, bias);
+    if (acc->bias_n)
+        printf("  %-9s neutral shape's bias: the true surface lies %+.3f mm outside the fit on average "
+               "(> 0: the fitted hand is too thin)\n", label, bias);
     if (acc->joint_n)
         printf("  %-9s skeleton L(beta) to the true neutral joints: mean %.3f mm\n", label,
                1e3 * acc->joint_sum / acc->joint_n);
@@ -266,8 +290,8 @@ static void train_errors(const hs_model *model, const hs_dataset *train, int F, 
     const int K = model->K, nd = model->ndof, S = hs_dataset_num_subjects(train);
     const size_t nv3 = 3 * (size_t)model->nv;
     double *V = malloc(sizeof(double) * nv3), *P = malloc(sizeof(double) * nv3), b[HS__MAX_COMPONENTS];
-    double *ne = NULL, *te = NULL;
-    size_t nne = 0, nte = 0;
+    double *ne = NULL, *te = NULL, bias = 0;
+    size_t nne = 0, nte = 0, nb = 0;
     for (int s = 0, f = 0; s < S; s++) {
         memcpy(b, beta + (size_t)s * K, sizeof(double) * K);
         b[0] = 1.0; /* (the mean's coefficient) */
@@ -276,6 +300,7 @@ static void train_errors(const hs_model *model, const hs_dataset *train, int F, 
             hs__shape_eval(model, b, V, NULL);
             ne = realloc(ne, sizeof(double) * (nne + g.n));
             hs__surface_distances(surf, V, nv3, g.xyz, g.n, ne + nne);
+            signed_sum(surf, V, nv3, &g, &bias, &nb);
             nne += g.n;
             hs__cloud_free(&g);
         }
@@ -293,10 +318,10 @@ static void train_errors(const hs_model *model, const hs_dataset *train, int F, 
     hs__stats(te, nte, &m1, &md1, &p1);
     hs__stats(ne, nne, &m2, &md2, &p2);
     printf("  %-9s training subjects, learned shapes and poses (no fit): posed true surface mean %.3f mm, "
-           "neutral shape mean %.3f mm\n", label, 1e3 * m1, 1e3 * m2);
+           "neutral shape mean %.3f mm, bias %+.3f mm\n", label, 1e3 * m1, 1e3 * m2, nb ? 1e3 * bias / nb : 0.0);
     printf("TRAIN method=%s K=%d posed_mean=%.4f posed_median=%.4f posed_p95=%.4f neutral_mean=%.4f "
-           "neutral_median=%.4f neutral_p95=%.4f\n", label, K, 1e3 * m1, 1e3 * md1, 1e3 * p1, 1e3 * m2, 1e3 * md2,
-           1e3 * p2);
+           "neutral_median=%.4f neutral_p95=%.4f neutral_bias=%.4f\n", label, K, 1e3 * m1, 1e3 * md1, 1e3 * p1,
+           1e3 * m2, 1e3 * md2, 1e3 * p2, nb ? 1e3 * bias / nb : 0.0);
     free(V); free(P); free(ne); free(te);
     hs_surface_destroy(surf);
 }

@@ -26,6 +26,10 @@ hs_status hs__ground_truth_points(const char *json_path, const char *field, hs__
  * closest sample, then refined on the surface. */
 hs_status hs__surface_distances(const hs_surface *surf, const double *P, size_t ncp, const double *pts, size_t n,
                                 double *dist);
+/* The same, signed: positive where the point lies outside the surface (on
+ * the side its outward normal points to), negative inside. */
+hs_status hs__surface_signed_distances(const hs_surface *surf, const double *P, size_t ncp, const double *pts,
+                                       size_t n, double *dist);
 
 #ifdef __cplusplus
 }

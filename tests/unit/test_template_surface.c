@@ -4,6 +4,7 @@
  * the Gregory corners next to its extraordinary vertices), pose Jacobians on
  * the real rig, walking and closest points on the hand.
  */
+#include "evaluate.h"
 #include "pose.h"
 #include "surface.h"
 #include "test_models.h"
@@ -180,11 +181,50 @@ static void test_walk_on_template(void) {
     hs_surface_destroy(s);
 }
 
+/* Signed distances (the bias measure of bench_learn): points pushed 0.4 mm
+ * along Sa x Sb come out at +0.4 mm, pulled in at -0.4 mm, and Sa x Sb
+ * points outwards: the divergence theorem's volume, (1/3) the integral of
+ * (x - c) . n dA, estimated from the samples, is positive. */
+static void test_signed_distances_on_template(void) {
+    hs_surface *s = NULL;
+    CHECK_OK(hs_surface_create(tmpl, &s));
+    if (!s) return;
+    enum { N = 400 };
+    double *x = malloc(sizeof(double) * 3 * N), *d = malloc(sizeof(double) * N), *want = malloc(sizeof(double) * N);
+    double c[3] = {0, 0, 0}, flux = 0;
+    for (int i = 0; i < tmpl->nv; i++)
+        for (int k = 0; k < 3; k++) c[k] += Pposed[3 * i + k] / tmpl->nv;
+    tu_rng rng = {77};
+    for (int i = 0; i < N; i++) {
+        int32_t f = (int32_t)(tu_uniform(&rng) * tmpl->nf);
+        double a = tu_uniform(&rng), b = tu_uniform(&rng);
+        if (a + b > 1) { a = 1 - a; b = 1 - b; }
+        double q[3], Sa[3], Sb[3];
+        eval(s, f, a, b, q, Sa, Sb);
+        double n[3] = {Sa[1] * Sb[2] - Sa[2] * Sb[1], Sa[2] * Sb[0] - Sa[0] * Sb[2], Sa[0] * Sb[1] - Sa[1] * Sb[0]};
+        double ln = sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
+        want[i] = (i % 2 ? 1 : -1) * 0.0004;
+        for (int k = 0; k < 3; k++) x[3 * i + k] = q[k] + want[i] * n[k] / ln;
+        flux += (q[0] - c[0]) * n[0] + (q[1] - c[1]) * n[1] + (q[2] - c[2]) * n[2]; /* |n| = dA / (da db) */
+    }
+    CHECK_OK(hs__surface_signed_distances(s, Pposed, 3 * (size_t)tmpl->nv, x, N, d));
+    int off = 0;
+    for (int i = 0; i < N; i++)
+        if (fabs(d[i] - want[i]) > 1e-6) off++;
+    CHECKF(off <= N / 100, "%d of %d signed distances are not the offset", off, N);
+    /* the hand's volume, (1/3) sum * (faces * 1/2 parameter area) / N: ~0.3 litre */
+    double vol = flux / 3 * tmpl->nf * 0.5 / N;
+    CHECKF(vol > 1e-4 && vol < 1e-3, "the volume by Sa x Sb is %g m^3: the normals are not outward", vol);
+    free(x); free(d); free(want);
+    hs_surface_destroy(s);
+}
+
 int main(void) {
     setup();
     RUN(test_limit_derivatives_on_template);
     RUN(test_pose_jacobian_on_template);
     RUN(test_walk_on_template);
+    RUN(test_signed_distances_on_template);
     free(Pposed);
     hs_model_destroy(tmpl);
     return test_summary();
