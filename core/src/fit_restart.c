@@ -29,9 +29,11 @@
 /* The level a frame's median scan residual after the pose stage is judged
  * against: the subject's other frames' best, and at least the completed
  * training subjects' median point residual at the synthetic sensor's default
- * noise (1.355 mm; learn.c, noise-adaptive regularization), so a noisier
- * sensor raises it and a single frame has one. */
-#define HS__FIT_RESIDUAL_FLOOR 1.355e-3
+ * noise (HS__REF_RESIDUAL, learn.h), so a noisier sensor raises it and a
+ * single frame has one. */
+#ifndef HS__FIT_RESIDUAL_FLOOR
+#define HS__FIT_RESIDUAL_FLOOR HS__REF_RESIDUAL
+#endif
 /* Stuck: above this many times the level. The pose stages of 320 validation
  * frames (3000-3019, 5000-5039, 9000-9099; PCA and joint models) stay below
  * 1.3 times it but for a few: 1.4-1.7 (some of them turned hands), and 2.4-2.6

@@ -62,12 +62,10 @@ static hs_status check_options(const hs_learn_options *o, const char *fn) {
     return HS_OK;
 }
 
-/* Noise-adaptive regularization (stage 2b of hs__learn_frames): the median
- * point residual of the completed subjects at the default synthetic sensor
- * noise, where the shape weights were tuned (standard training set: 1.355
- * mm, the mean over its 20 subjects; 2.18 mm at twice the noise); the
- * squared ratio above which the weights are scaled, and its cap. */
-#define HS__LEARN_REF_RESIDUAL 0.001355
+/* Noise-adaptive regularization (stage 2b of hs__learn_frames): the
+ * completed subjects' median point residual is judged against
+ * HS__REF_RESIDUAL (learn.h); the squared ratio above which the weights are
+ * scaled, and its cap. */
 #define HS__LEARN_NOISE_RERUN 1.5
 #define HS__LEARN_NOISE_MAX 16.0
 
@@ -530,14 +528,14 @@ hs_status hs__learn_frames(const hs_model *tmpl, const hs__frames *d, const hs_l
         goto done;
     /* 2b. regularization for the data's noise. The shape weights were tuned
      * at the synthetic sensor's default noise, where the completed subjects
-     * leave a median point residual of HS__LEARN_REF_RESIDUAL; residuals are
+     * leave a median point residual of HS__REF_RESIDUAL; residuals are
      * in units of length, not of their noise, so with noisier scans the
      * data outweigh the priors by the square of the noise ratio and the
      * free shapes follow the noise (twice the noise: both learned models
      * fell behind the template). With the smoothness left to the library
      * the shape regularizers are scaled by that square, when it matters
      * (> HS__LEARN_NOISE_RERUN), and the subjects completed again. */
-    const double ratio = residual / HS__LEARN_REF_RESIDUAL;
+    const double ratio = residual / HS__REF_RESIDUAL;
     if (auto_smooth && ratio * ratio > HS__LEARN_NOISE_RERUN) {
         o.smoothness *= ratio * ratio > HS__LEARN_NOISE_MAX ? HS__LEARN_NOISE_MAX : ratio * ratio;
         run->num_stages += S;

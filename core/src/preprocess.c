@@ -26,7 +26,10 @@
  *     searched so that 1 to 1.25 x max_points cells are occupied (one point
  *     per cell: the one nearest the centroid of the cell's points), then
  *     farthest-point sampling down to exactly max_points (seeded at the
- *     point nearest the centroid; ties to the lower index). For max_points > 5000 the
+ *     point nearest the centroid; ties to the lower index). Image frames
+ *     are chosen by where their neighbours put them: each pixel at the
+ *     median depth of its 8-neighbours among the candidates (its own depth
+ *     without any); the points kept have their own measured depth. For max_points > 5000 the
  *     farthest-point step is skipped and the cell size gives at most
  *     max_points cells. Entirely deterministic; the result is in input order.
  *  6. Normals. Image frames: PCA of the continuous valid pixels of the 5x5
@@ -913,6 +916,46 @@ static int counts_error(const char *name, const pp_counts *c, const hs__pp_param
     return 0;
 }
 
+/* Where the subsampler looks for each candidate pixel (cand[nc], row-major
+ * image indices): back-projected at the median raw depth of its 8-neighbours
+ * that are candidates too (seg, the search box at U0, V0 with row stride SW;
+ * the candidates lie in [u0, u1] x [v0, v1]); the mean of the two middle
+ * values for an even count; its own depth without such neighbours. Why: a
+ * choice made on the pixel's own depth selects its noise. One point per
+ * occupied voxel cell then over-represents the pixels the noise moved out
+ * of the surface's cells, most where that side is empty space: behind the
+ * silhouettes, into the fingers. The chosen points' own depths are what
+ * the scan keeps. On 24 synthetic frames, depth error of the kept points
+ * against the clean render (mm, front-facing sd / 70-75 degrees mean):
+ * every pixel 1.31 / -0.01, chosen by their own depth 1.58 / +0.41, by
+ * their neighbours' 1.33 / -0.09 (docs/learning.md, "Subsampling noisy
+ * scans"). */
+static void neighbour_positions(const uint16_t *D, int w, double scale, const double *ax, const double *ay,
+                                const size_t *cand, size_t nc, const uint8_t *seg, int U0, int V0, size_t SW,
+                                int u0, int u1, int v0, int v1, double *cs) {
+    for (size_t q = 0; q < nc; q++) {
+        const int u = (int)(cand[q] % (size_t)w), v = (int)(cand[q] / (size_t)w);
+        unsigned z[8];
+        int nz = 0;
+        for (int dv = -1; dv <= 1; dv++)
+            for (int du = -1; du <= 1; du++) {
+                const int uu = u + du, vv = v + dv;
+                if ((!du && !dv) || uu < u0 || uu > u1 || vv < v0 || vv > v1) continue;
+                if (!seg[(size_t)(vv - V0) * SW + (size_t)(uu - U0)]) continue;
+                unsigned d = D[(size_t)vv * w + uu];
+                int k = nz++;
+                for (; k > 0 && z[k - 1] > d; k--) z[k] = z[k - 1]; /* insertion: at most 8 */
+                z[k] = d;
+            }
+        const double zz = nz == 0 ? D[cand[q]] * scale
+                          : nz % 2 ? z[nz / 2] * scale
+                                   : (double)(z[nz / 2 - 1] + z[nz / 2]) * 0.5 * scale;
+        cs[3 * q] = ax[u] * zz;
+        cs[3 * q + 1] = ay[v] * zz;
+        cs[3 * q + 2] = zz;
+    }
+}
+
 /* The decode of the rows failed: the decoder's finish reports why. */
 static hs_status decode_failed(const char *name) {
     return hs__error(HS_ERR_FORMAT, "%s: the image could not be decoded", name);
@@ -932,7 +975,7 @@ hs_status hs__preprocess_depth(const hs__depth_frame *f, const hs__pp_params *p,
     double *ax = hs__alloc((size_t)w, sizeof(double), "tables");
     double *ay = hs__alloc((size_t)h, sizeof(double), "tables");
     size_t *cand = NULL, *sel = NULL;
-    double *cp = NULL;
+    double *cp = NULL, *cs = NULL;
     nrm_job job;
     memset(&job, 0, sizeof job);
     if (!ax || !ay) { st = HS_ERR_NO_MEMORY; goto out; }
@@ -1108,14 +1151,21 @@ hs_status hs__preprocess_depth(const hs__depth_frame *f, const hs__pp_params *p,
             nc++;
         }
 
-    /* 5. subsample */
+    /* 5. subsample, choosing by where each pixel's neighbours say it is */
     size_t m = p->keep_all ? nc : (size_t)p->max_points;
     size_t ns = 0;
     sel = hs__alloc(nc < m ? nc : m, sizeof(size_t), "subsample");
     if (!sel) { st = HS_ERR_NO_MEMORY; goto out; }
+    const double *sp = cp; /* the positions the subsampler chooses by */
+    if (nc > m) {
+        cs = hs__scratch_alloc(nc, 3 * sizeof(double), 0, "candidates");
+        if (!cs) { st = HS_ERR_NO_MEMORY; goto out; }
+        neighbour_positions(D, w, scale, ax, ay, cand, nc, seg, U0, V0, SW, u0, u1, v0, v1, cs);
+        sp = cs;
+    }
     const nrm_ctx nctx = {E, EW, u0, v0, w, cand, cp, ax, ay, scale, &T};
     job.nc = nctx;
-    st = subsample(cp, nc, m, sel, &ns, hs__scan_threaded ? nrm_job_start : NULL, &job);
+    st = subsample(sp, nc, m, sel, &ns, hs__scan_threaded ? nrm_job_start : NULL, &job);
     if (job.running) {
         pthread_join(job.thread, NULL);
         job.running = 0;
@@ -1146,7 +1196,7 @@ hs_status hs__preprocess_depth(const hs__depth_frame *f, const hs__pp_params *p,
 #undef EI
 out:
     hs__scratch_free(seg); hs__scratch_free(E); hs__scratch_free(K); free(T.t); free(ax); free(ay);
-    hs__scratch_free(cand); free(sel); hs__scratch_free(cp);
+    hs__scratch_free(cand); free(sel); hs__scratch_free(cp); hs__scratch_free(cs);
     hs__scratch_free(job.rep); hs__scratch_free(job.nrm);
     if (st != HS_OK) hs__cloud_free(out);
     return st;

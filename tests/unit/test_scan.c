@@ -275,6 +275,11 @@ static size_t voxel_pass(const double *P, size_t n, const double *mn, double h, 
     return occ;
 }
 
+static int cmp_unsigned(const void *a, const void *b) {
+    unsigned x = *(const unsigned *)a, y = *(const unsigned *)b;
+    return x < y ? -1 : x > y;
+}
+
 static int cmp_size(const void *a, const void *b) {
     size_t x = *(const size_t *)a, y = *(const size_t *)b;
     return x < y ? -1 : x > y;
@@ -607,7 +612,29 @@ static hs_status hs__preprocess_depth(const hs__depth_frame *f, const hs__pp_par
     size_t ns = 0;
     sel = hs__alloc(nc < m ? nc : m, sizeof(size_t), "subsample");
     if (!sel) { st = HS_ERR_NO_MEMORY; goto out; }
-    st = hs__pp_subsample(cp, nc, m, sel, &ns);
+    /* chosen by the median depth of each pixel's candidate 8-neighbours */
+    double *cs = hs__alloc(nc, 3 * sizeof(double), "candidates");
+    if (!cs) { st = HS_ERR_NO_MEMORY; goto out; }
+    for (size_t q = 0; q < nc; q++) {
+        int u = (int)(cand[q] % (size_t)w), v = (int)(cand[q] / (size_t)w);
+        unsigned z[8];
+        int nz = 0;
+        for (int dv = -1; dv <= 1; dv++)
+            for (int du = -1; du <= 1; du++) {
+                int uu = u + du, vv = v + dv;
+                if ((!du && !dv) || uu < u0 || uu > u1 || vv < v0 || vv > v1 || !seg[(size_t)vv * w + uu]) continue;
+                z[nz++] = D[(size_t)vv * w + uu];
+            }
+        qsort(z, (size_t)nz, sizeof z[0], cmp_unsigned);
+        double zz = nz == 0 ? D[cand[q]] * scale
+                    : nz % 2 ? z[nz / 2] * scale
+                             : (double)(z[nz / 2 - 1] + z[nz / 2]) * 0.5 * scale;
+        cs[3 * q] = ax[u] * zz;
+        cs[3 * q + 1] = ay[v] * zz;
+        cs[3 * q + 2] = zz;
+    }
+    st = hs__pp_subsample(nc > m ? cs : cp, nc, m, sel, &ns);
+    free(cs);
     if (st != HS_OK) goto out;
 
     out->xyz = hs__alloc(ns, 3 * sizeof(double), "scan points");
