@@ -62,13 +62,13 @@ void hs__fit_result_free(hs__fit_result *r);
 
 /* The completed training subjects' median point residual at the synthetic
  * sensor's default noise, where the shape weights were tuned (the standard
- * training set's `residual_mm`: 0.913 mm since session 19's subsampling,
+ * training set's `residual_mm`: 0.918 mm since session 19's subsampling,
  * which stopped choosing the noisiest points; 1.30-1.355 mm before, 2.18 mm
  * then at twice the noise). Learning scales its shape regularizers by how
  * far the data's residual is above it (learn.c, noise-adaptive
  * regularization); fits judge stuck frames against at least it
  * (fit_restart.c). */
-#define HS__REF_RESIDUAL 0.000913
+#define HS__REF_RESIDUAL 0.000918
 
 /* Levenberg-Marquardt iterations per round of a fit (hs_fit_options'
  * default): with the trust region carried from round to round, one step

@@ -24,14 +24,15 @@
  *     within 1 cm is dropped.
  *  5. Subsampling to at most max_points: a voxel grid whose cell size is
  *     searched so that 1 to 1.25 x max_points cells are occupied (one point
- *     per cell: the one nearest the centroid of the cell's points), then
- *     farthest-point sampling down to exactly max_points (seeded at the
- *     point nearest the centroid; ties to the lower index). Image frames
- *     are chosen by where their neighbours put them: each pixel at the
- *     median depth of its 8-neighbours among the candidates (its own depth
- *     without any); the points kept have their own measured depth. For max_points > 5000 the
+ *     per cell: the one nearest the cell centre), then farthest-point
+ *     sampling down to exactly max_points (seeded at the point nearest the
+ *     centroid; ties to the lower index). For max_points > 5000 the
  *     farthest-point step is skipped and the cell size gives at most
- *     max_points cells. Entirely deterministic; the result is in input order.
+ *     max_points cells. Image frames are placed in the grid, and chosen,
+ *     by where their neighbours put them: each pixel at the median depth of
+ *     its 8-neighbours among the candidates (its own depth without any);
+ *     the points kept have their own measured depth. Entirely
+ *     deterministic; the result is in input order.
  *  6. Normals. Image frames: PCA of the continuous valid pixels of the 5x5
  *     window (continuity tau scaled by the pixel distance); PLY frames
  *     without normals: PCA of the points within 1 cm. The normal is the
@@ -288,50 +289,6 @@ static size_t voxel_pass(const double *P, size_t n, const double *mn, const doub
                  : voxel_pass_body(P, n, mn, h, H, rep, repd, rep_cap, 0);
 }
 
-/* Each occupied cell's representative becomes its point nearest the
- * centroid of the cell's points (ties to the lower index). H holds the cells
- * at size h, numbered 0 .. occ-1 (the last voxel_pass at h). Why not the
- * point nearest the cell's centre, as the search passes record: the cell
- * grid is placed anywhere relative to the surface, so that point is often
- * one the sensor's noise put off the surface, and farthest-point sampling
- * then prefers exactly those. Noisy scans' points came out noisier than the
- * scan (front-facing, depth error sd 1.31 -> 1.97 mm), and complete noisy
- * clouds' fits too fat (docs/learning.md, "Subsampling noisy scans"). */
-static hs_status cell_medoids(const double *P, size_t n, const double *mn, double h, vhash *H, size_t *rep,
-                              size_t occ) {
-    double *acc = hs__scratch_alloc(occ, 4 * sizeof(double), 1, "subsample");
-    double *best = hs__scratch_alloc(occ, sizeof(double), 0, "subsample");
-    uint32_t *cell = hs__scratch_alloc(n, sizeof(uint32_t), 0, "subsample");
-    hs_status st = HS_OK;
-    if (!acc || !best || !cell) { st = HS_ERR_NO_MEMORY; goto out; }
-    const double inv = 1.0 / h;
-    for (size_t i = 0; i < n; i++) {
-        uint32_t c[3];
-        int fresh = 0;
-        size_t s = vhash_slot(H, voxel_key(&P[3 * i], mn, inv, c), &fresh);
-        if (s == SIZE_MAX) { st = HS_ERR_NO_MEMORY; goto out; }
-        uint32_t v = H->val[s]; /* (every point's cell is there: fresh is 0) */
-        cell[i] = v;
-        for (int k = 0; k < 3; k++) acc[4 * v + k] += P[3 * i + k];
-        acc[4 * v + 3] += 1;
-    }
-    for (size_t v = 0; v < occ; v++) {
-        for (int k = 0; k < 3; k++) acc[4 * v + k] /= acc[4 * v + 3];
-        best[v] = DBL_MAX;
-    }
-    for (size_t i = 0; i < n; i++) {
-        const double *c = &acc[4 * cell[i]];
-        double d = 0;
-        for (int k = 0; k < 3; k++) d += (P[3 * i + k] - c[k]) * (P[3 * i + k] - c[k]);
-        if (d < best[cell[i]]) { best[cell[i]] = d; rep[cell[i]] = i; }
-    }
-out:
-    hs__scratch_free(acc);
-    hs__scratch_free(best);
-    hs__scratch_free(cell);
-    return st;
-}
-
 /* Farthest-point sampling of the occ points P[rep[i]] down to m < occ: seeded
  * at the point nearest their centroid, then repeatedly the point farthest
  * from those taken (ties to the lower index); sel receives rep[] of the m
@@ -556,8 +513,6 @@ static hs_status subsample(const double *P, size_t n, size_t m, size_t *sel, siz
         }
     }
 
-    st = cell_medoids(P, n, mn, hsel, &H, rep, occ);
-    if (st != HS_OK) goto out;
     if (!use_fps || occ <= m) {
         size_t k = occ < m ? occ : m;
         memcpy(sel, rep, k * sizeof(size_t));
@@ -926,9 +881,9 @@ static int counts_error(const char *name, const pp_counts *c, const hs__pp_param
  * of the surface's cells, most where that side is empty space: behind the
  * silhouettes, into the fingers. The chosen points' own depths are what
  * the scan keeps. On 24 synthetic frames, depth error of the kept points
- * against the clean render (mm, front-facing sd / 70-75 degrees mean):
- * every pixel 1.31 / -0.01, chosen by their own depth 1.58 / +0.41, by
- * their neighbours' 1.33 / -0.09 (docs/learning.md, "Subsampling noisy
+ * against the clean render (mm, front-facing sd / 60-70 degrees mean):
+ * every pixel 1.31 / +0.01, chosen by their own depth 1.97 / +0.21, by
+ * their neighbours' 1.34 / -0.03 (docs/learning.md, "Subsampling noisy
  * scans"). */
 static void neighbour_positions(const uint16_t *D, int w, double scale, const double *ax, const double *ay,
                                 const size_t *cand, size_t nc, const uint8_t *seg, int U0, int V0, size_t SW,

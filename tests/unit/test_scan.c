@@ -250,7 +250,7 @@ static void bbox(const double *P, size_t n, double *mn, double *mx) {
 
 /* Occupied voxels at cell size h; with rep/repd, the point nearest each
  * occupied cell's centre (rep[cell], cells numbered in order of first
- * occurrence; the subsampler then moves it to the centroid's nearest). */
+ * occurrence). */
 static size_t voxel_pass(const double *P, size_t n, const double *mn, double h, vhash *H, size_t *rep,
                          double *repd) {
     vhash_clear(H);
@@ -329,29 +329,6 @@ static hs_status hs__pp_subsample(const double *P, size_t n, size_t m, size_t *s
     }
     double hsel = use_fps ? best_ge : best_le;
     size_t occ = voxel_pass(P, n, mn, hsel, &H, rep, repd);
-    /* each cell's point nearest the centroid of its points */
-    double *cen = hs__calloc(occ, 4 * sizeof(double), "subsample");
-    if (!cen) { st = HS_ERR_NO_MEMORY; goto out; }
-    for (size_t i = 0; i < n; i++) {
-        uint32_t c[3];
-        int fresh;
-        uint32_t v = H.val[vhash_slot(&H, voxel_key(&P[3 * i], mn, 1.0 / hsel, c), &fresh)];
-        for (int k = 0; k < 3; k++) cen[4 * v + k] += P[3 * i + k];
-        cen[4 * v + 3] += 1;
-    }
-    for (size_t v = 0; v < occ; v++) {
-        for (int k = 0; k < 3; k++) cen[4 * v + k] /= cen[4 * v + 3];
-        repd[v] = DBL_MAX;
-    }
-    for (size_t i = 0; i < n; i++) {
-        uint32_t c[3];
-        int fresh;
-        uint32_t v = H.val[vhash_slot(&H, voxel_key(&P[3 * i], mn, 1.0 / hsel, c), &fresh)];
-        double d = 0;
-        for (int k = 0; k < 3; k++) d += (P[3 * i + k] - cen[4 * v + k]) * (P[3 * i + k] - cen[4 * v + k]);
-        if (d < repd[v]) { repd[v] = d; rep[v] = i; }
-    }
-    free(cen);
 
     if (!use_fps || occ <= m) {
         size_t k = occ < m ? occ : m;
