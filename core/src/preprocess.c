@@ -871,8 +871,8 @@ static int counts_error(const char *name, const pp_counts *c, const hs__pp_param
     return 0;
 }
 
-/* Where the subsampler looks for each candidate pixel (cand[nc], row-major
- * image indices): back-projected at the median raw depth of its 8-neighbours
+/* Where the subsampler looks for each candidate pixel (the pixels of seg in
+ * row-major order, as the candidates are listed): back-projected at the median raw depth of its 8-neighbours
  * that are candidates too (seg, the search box at U0, V0 with row stride SW;
  * the candidates lie in [u0, u1] x [v0, v1]); the mean of the two middle
  * values for an even count; its own depth without such neighbours. Why: a
@@ -886,29 +886,32 @@ static int counts_error(const char *name, const pp_counts *c, const hs__pp_param
  * their neighbours' 1.34 / -0.03 (docs/learning.md, "Subsampling noisy
  * scans"). */
 static void neighbour_positions(const uint16_t *D, int w, double scale, const double *ax, const double *ay,
-                                const size_t *cand, size_t nc, const uint8_t *seg, int U0, int V0, size_t SW,
-                                int u0, int u1, int v0, int v1, double *cs) {
-    for (size_t q = 0; q < nc; q++) {
-        const int u = (int)(cand[q] % (size_t)w), v = (int)(cand[q] / (size_t)w);
-        unsigned z[8];
-        int nz = 0;
-        for (int dv = -1; dv <= 1; dv++)
-            for (int du = -1; du <= 1; du++) {
-                const int uu = u + du, vv = v + dv;
-                if ((!du && !dv) || uu < u0 || uu > u1 || vv < v0 || vv > v1) continue;
-                if (!seg[(size_t)(vv - V0) * SW + (size_t)(uu - U0)]) continue;
-                unsigned d = D[(size_t)vv * w + uu];
-                int k = nz++;
-                for (; k > 0 && z[k - 1] > d; k--) z[k] = z[k - 1]; /* insertion: at most 8 */
-                z[k] = d;
-            }
-        const double zz = nz == 0 ? D[cand[q]] * scale
-                          : nz % 2 ? z[nz / 2] * scale
-                                   : (double)(z[nz / 2 - 1] + z[nz / 2]) * 0.5 * scale;
-        cs[3 * q] = ax[u] * zz;
-        cs[3 * q + 1] = ay[v] * zz;
-        cs[3 * q + 2] = zz;
-    }
+                                const uint8_t *seg, int U0, int V0, size_t SW, int u0, int u1, int v0, int v1,
+                                double *cs) {
+    size_t q = 0;
+    for (int v = v0; v <= v1; v++)
+        for (int u = u0; u <= u1; u++) {
+            if (!seg[(size_t)(v - V0) * SW + (size_t)(u - U0)]) continue;
+            unsigned z[8];
+            int nz = 0;
+            for (int dv = -1; dv <= 1; dv++)
+                for (int du = -1; du <= 1; du++) {
+                    const int uu = u + du, vv = v + dv;
+                    if ((!du && !dv) || uu < u0 || uu > u1 || vv < v0 || vv > v1) continue;
+                    if (!seg[(size_t)(vv - V0) * SW + (size_t)(uu - U0)]) continue;
+                    unsigned d = D[(size_t)vv * w + uu];
+                    int k = nz++;
+                    for (; k > 0 && z[k - 1] > d; k--) z[k] = z[k - 1]; /* insertion: at most 8 */
+                    z[k] = d;
+                }
+            const double zz = nz == 0 ? D[(size_t)v * w + u] * scale
+                              : nz % 2 ? z[nz / 2] * scale
+                                       : (double)(z[nz / 2 - 1] + z[nz / 2]) * 0.5 * scale;
+            cs[3 * q] = ax[u] * zz;
+            cs[3 * q + 1] = ay[v] * zz;
+            cs[3 * q + 2] = zz;
+            q++;
+        }
 }
 
 /* The decode of the rows failed: the decoder's finish reports why. */
@@ -1115,7 +1118,7 @@ hs_status hs__preprocess_depth(const hs__depth_frame *f, const hs__pp_params *p,
     if (nc > m) {
         cs = hs__scratch_alloc(nc, 3 * sizeof(double), 0, "candidates");
         if (!cs) { st = HS_ERR_NO_MEMORY; goto out; }
-        neighbour_positions(D, w, scale, ax, ay, cand, nc, seg, U0, V0, SW, u0, u1, v0, v1, cs);
+        neighbour_positions(D, w, scale, ax, ay, seg, U0, V0, SW, u0, u1, v0, v1, cs);
         sp = cs;
     }
     const nrm_ctx nctx = {E, EW, u0, v0, w, cand, cp, ax, ay, scale, &T};
