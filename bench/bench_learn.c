@@ -136,18 +136,23 @@ typedef struct eval_acc {
     size_t bias_n;
 } eval_acc;
 
-/* The signed distances of the true neutral surface g to the neutral shape V,
- * summed, and added to *sum (their count to *n): > 0 where the true surface
- * lies outside, so a mean > 0 says the shape is too thin. */
-static double signed_sum(const hs_surface *surf, const double *V, size_t nv3, const hs__cloud *g, double *sum,
-                         size_t *n) {
-    double *sd = malloc(sizeof(double) * (g->n + 1)), t = 0;
-    if (sd && hs__surface_signed_distances(surf, V, nv3, g->xyz, g->n, sd) == HS_OK) {
-        for (size_t q = 0; q < g->n; q++) t += sd[q];
-        *sum += t;
-        *n += g->n;
+/* The distances of the true neutral surface g to the neutral shape V into
+ * dist (g->n), from one signed query: their signed sum is returned and
+ * added to *sum (their count to *n); > 0 where the true surface lies
+ * outside, so a mean > 0 says the shape is too thin. */
+static double neutral_distances(const hs_surface *surf, const double *V, size_t nv3, const hs__cloud *g,
+                                double *dist, double *sum, size_t *n) {
+    double t = 0;
+    if (hs__surface_signed_distances(surf, V, nv3, g->xyz, g->n, dist) != HS_OK) {
+        fprintf(stderr, "distances: %s\n", hs_last_error());
+        exit(1);
     }
-    free(sd);
+    for (size_t q = 0; q < g->n; q++) {
+        t += dist[q];
+        dist[q] = fabs(dist[q]);
+    }
+    *sum += t;
+    *n += g->n;
     return t;
 }
 
@@ -224,8 +229,8 @@ static void evaluate_into(const hs_model *model, const hs_dataset *test, int s0,
             double *Vn = malloc(sizeof(double) * 3 * model->nv);
             hs__shape_eval(model, res.beta, Vn, NULL);
             ne = realloc(ne, sizeof(double) * (nne + gn.n));
-            hs__surface_distances(surf, Vn, 3 * (size_t)model->nv, gn.xyz, gn.n, ne + nne);
-            double bias = signed_sum(surf, Vn, 3 * (size_t)model->nv, &gn, &acc->bias_sum, &acc->bias_n);
+            double bias = neutral_distances(surf, Vn, 3 * (size_t)model->nv, &gn, ne + nne, &acc->bias_sum,
+                                            &acc->bias_n);
             if (g_per_frame) {
                 double sum = 0;
                 for (size_t q = 0; q < gn.n; q++) sum += ne[nne + q];
@@ -299,8 +304,7 @@ static void train_errors(const hs_model *model, const hs_dataset *train, int F, 
         if (hs__ground_truth_points(hs_dataset_frame_path(train, s, 0), "neutral_surface", &g) == HS_OK) {
             hs__shape_eval(model, b, V, NULL);
             ne = realloc(ne, sizeof(double) * (nne + g.n));
-            hs__surface_distances(surf, V, nv3, g.xyz, g.n, ne + nne);
-            signed_sum(surf, V, nv3, &g, &bias, &nb);
+            neutral_distances(surf, V, nv3, &g, ne + nne, &bias, &nb);
             nne += g.n;
             hs__cloud_free(&g);
         }

@@ -649,11 +649,11 @@ HS_API hs_status hs_synth_dataset(const char *folder, const hs_synth_options *op
  *     2.5 pixel footprints (image frames) or within 1 cm (PLY) is dropped;
  *  5. subsampling to at most max_points points spread evenly over the
  *     surface (a voxel grid, each cell's point nearest its centre, then
- *     farthest-point sampling; image frames are placed
- *     in the grid at the median depth of their 8 neighbours, so that the
- *     choice does not prefer the pixels the sensor's noise moved, and keep
- *     their own depth; deterministic: the same input gives the same points
- *     on every run and machine);
+ *     farthest-point sampling; image frames are placed in the grid at the
+ *     median depth of their 8 neighbours, so that the choice does not
+ *     prefer the pixels the sensor's noise moved, and keep their own depth;
+ *     deterministic: the same input gives the same points on every run and
+ *     machine);
  *  6. normals: PCA of the 5x5 pixel neighbourhood (image frames) or of the
  *     nearest neighbours within 1 cm (PLY frames without normals), oriented
  *     towards the camera; PLY normals, when given, are normalized and kept.

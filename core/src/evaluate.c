@@ -43,39 +43,38 @@ hs_status hs__ground_truth_points(const char *json_path, const char *field, hs__
     return st;
 }
 
-hs_status hs__surface_distances(const hs_surface *surf, const double *P, size_t ncp, const double *pts, size_t n,
-                                double *dist) {
+/* Both distance queries: the closest sample, refined on the surface; with
+ * sign, negated where the point lies inside (the faces wind
+ * counter-clockwise seen from outside, so Sa x Sb points out). */
+static hs_status distances(const hs_surface *surf, const double *P, size_t ncp, const double *pts, size_t n,
+                           int sign, double *dist) {
     hs_closest *cl = NULL;
     HS_TRY(hs_closest_create(surf, P, ncp, 4, &cl));
     int32_t *face = hs__alloc(n, sizeof(int32_t), "faces");
     double *ab = hs__alloc(2 * n, sizeof(double), "coordinates");
-    hs_status st = face && ab ? hs_closest_query(cl, n, pts, 1, face, ab, NULL, dist) : HS_ERR_NO_MEMORY;
-    free(face);
-    free(ab);
-    hs_closest_destroy(cl);
-    return st;
-}
-
-hs_status hs__surface_signed_distances(const hs_surface *surf, const double *P, size_t ncp, const double *pts,
-                                       size_t n, double *dist) {
-    hs_closest *cl = NULL;
-    HS_TRY(hs_closest_create(surf, P, ncp, 4, &cl));
-    int32_t *face = hs__alloc(n, sizeof(int32_t), "faces");
-    double *ab = hs__alloc(2 * n, sizeof(double), "coordinates");
-    double *pos = hs__alloc(3 * n, sizeof(double), "positions");
-    hs_status st = face && ab && pos ? hs_closest_query(cl, n, pts, 1, face, ab, pos, dist) : HS_ERR_NO_MEMORY;
-    for (size_t i = 0; st == HS_OK && i < n; i++) {
-        /* the faces wind counter-clockwise seen from outside, so Sa x Sb points out */
-        double S[3], Sa[3], Sb[3];
+    double *pos = sign ? hs__alloc(3 * n, sizeof(double), "positions") : NULL;
+    hs_status st = face && ab && (pos || !sign) ? hs_closest_query(cl, n, pts, 1, face, ab, pos, dist)
+                                                : HS_ERR_NO_MEMORY;
+    for (size_t i = 0; sign && st == HS_OK && i < n; i++) {
+        double S[3], Sa[3], Sb[3], nrm[3], e[3];
         hs__surface_eval1(surf, P, face[i], ab[2 * i], ab[2 * i + 1], S, Sa, Sb);
-        double nx = Sa[1] * Sb[2] - Sa[2] * Sb[1], ny = Sa[2] * Sb[0] - Sa[0] * Sb[2], nz = Sa[0] * Sb[1] - Sa[1] * Sb[0];
-        const double *x = pts + 3 * i;
-        double side = (x[0] - pos[3 * i]) * nx + (x[1] - pos[3 * i + 1]) * ny + (x[2] - pos[3 * i + 2]) * nz;
-        if (side < 0) dist[i] = -dist[i];
+        hs__v3_cross(Sa, Sb, nrm);
+        hs__v3_sub(pts + 3 * i, pos + 3 * i, e);
+        if (hs__v3_dot(e, nrm) < 0) dist[i] = -dist[i];
     }
     free(face);
     free(ab);
     free(pos);
     hs_closest_destroy(cl);
     return st;
+}
+
+hs_status hs__surface_distances(const hs_surface *surf, const double *P, size_t ncp, const double *pts, size_t n,
+                                double *dist) {
+    return distances(surf, P, ncp, pts, n, 0, dist);
+}
+
+hs_status hs__surface_signed_distances(const hs_surface *surf, const double *P, size_t ncp, const double *pts,
+                                       size_t n, double *dist) {
+    return distances(surf, P, ncp, pts, n, 1, dist);
 }

@@ -872,9 +872,10 @@ static int counts_error(const char *name, const pp_counts *c, const hs__pp_param
 }
 
 /* Where the subsampler looks for each candidate pixel (the pixels of seg in
- * row-major order, as the candidates are listed): back-projected at the median raw depth of its 8-neighbours
- * that are candidates too (seg, the search box at U0, V0 with row stride SW;
- * the candidates lie in [u0, u1] x [v0, v1]); the mean of the two middle
+ * row-major order, as the candidates are listed): back-projected at the
+ * median raw depth of its 8-neighbours that are candidates too (seg, the
+ * search box at U0, V0 with row stride SW; the candidates lie in [u0, u1] x
+ * [v0, v1]); the mean of the two middle
  * values for an even count; its own depth without such neighbours. Why: a
  * choice made on the pixel's own depth selects its noise. One point per
  * occupied voxel cell then over-represents the pixels the noise moved out
