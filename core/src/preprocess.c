@@ -886,33 +886,74 @@ static int counts_error(const char *name, const pp_counts *c, const hs__pp_param
  * every pixel 1.31 / +0.01, chosen by their own depth 1.97 / +0.21, by
  * their neighbours' 1.34 / -0.03 (docs/learning.md, "Subsampling noisy
  * scans"). */
+/* Order a and b (a <= b) without a branch: the compare-exchange of a
+ * sorting network, which compilers turn into conditional moves. */
+#define PP_CSWAP(a, b)                          \
+    do {                                        \
+        const unsigned lo_ = a < b ? a : b;     \
+        const unsigned hi_ = a < b ? b : a;     \
+        a = lo_;                                \
+        b = hi_;                                \
+    } while (0)
+
+/* The sum of the 4th and 5th smallest of 8 values (twice their median):
+ * Batcher's odd-even merge sort of 8, less the comparators that cannot
+ * move those two. Most candidates are inside the hand with all 8
+ * neighbours; an insertion sort's data-dependent branches cost them ~70 ns
+ * each (0.65 ms of a frame's 9200 candidates), this ~10. */
+static unsigned median8_x2(unsigned a0, unsigned a1, unsigned a2, unsigned a3, unsigned a4, unsigned a5,
+                           unsigned a6, unsigned a7) {
+    PP_CSWAP(a0, a1); PP_CSWAP(a2, a3); PP_CSWAP(a4, a5); PP_CSWAP(a6, a7);
+    PP_CSWAP(a0, a2); PP_CSWAP(a1, a3); PP_CSWAP(a4, a6); PP_CSWAP(a5, a7);
+    PP_CSWAP(a1, a2); PP_CSWAP(a5, a6);
+    PP_CSWAP(a0, a4); PP_CSWAP(a1, a5); PP_CSWAP(a2, a6); PP_CSWAP(a3, a7);
+    PP_CSWAP(a2, a4); PP_CSWAP(a3, a5);
+    PP_CSWAP(a3, a4);
+    (void)a0; (void)a1; (void)a2; (void)a5; (void)a6; (void)a7;
+    return a3 + a4;
+}
+#undef PP_CSWAP
+
 static void neighbour_positions(const uint16_t *D, int w, double scale, const double *ax, const double *ay,
                                 const uint8_t *seg, int U0, int V0, size_t SW, int u0, int u1, int v0, int v1,
                                 double *cs) {
     size_t q = 0;
-    for (int v = v0; v <= v1; v++)
+    for (int v = v0; v <= v1; v++) {
+        const size_t sr = (size_t)(v - V0) * SW, dr = (size_t)v * w; /* row starts in seg and D */
+        const int rows_in = v > v0 && v < v1;
         for (int u = u0; u <= u1; u++) {
-            if (!seg[(size_t)(v - V0) * SW + (size_t)(u - U0)]) continue;
-            unsigned z[8];
-            int nz = 0;
-            for (int dv = -1; dv <= 1; dv++)
-                for (int du = -1; du <= 1; du++) {
-                    const int uu = u + du, vv = v + dv;
-                    if ((!du && !dv) || uu < u0 || uu > u1 || vv < v0 || vv > v1) continue;
-                    if (!seg[(size_t)(vv - V0) * SW + (size_t)(uu - U0)]) continue;
-                    unsigned d = D[(size_t)vv * w + uu];
-                    int k = nz++;
-                    for (; k > 0 && z[k - 1] > d; k--) z[k] = z[k - 1]; /* insertion: at most 8 */
-                    z[k] = d;
-                }
-            const double zz = nz == 0 ? D[(size_t)v * w + u] * scale
-                              : nz % 2 ? z[nz / 2] * scale
-                                       : (double)(z[nz / 2 - 1] + z[nz / 2]) * 0.5 * scale;
+            const size_t si = sr + (size_t)(u - U0), di = dr + (size_t)u;
+            if (!seg[si]) continue;
+            double zz;
+            if (rows_in && u > u0 && u < u1 && seg[si - SW - 1] && seg[si - SW] && seg[si - SW + 1] &&
+                seg[si - 1] && seg[si + 1] && seg[si + SW - 1] && seg[si + SW] && seg[si + SW + 1]) {
+                /* inside: all 8 neighbours are candidates (the even count's mean of the middle two) */
+                const size_t up = di - (size_t)w, dn = di + (size_t)w;
+                zz = (double)median8_x2(D[up - 1], D[up], D[up + 1], D[di - 1], D[di + 1], D[dn - 1], D[dn],
+                                        D[dn + 1]) * 0.5 * scale;
+            } else {
+                unsigned z[8];
+                int nz = 0;
+                for (int dv = -1; dv <= 1; dv++)
+                    for (int du = -1; du <= 1; du++) {
+                        const int uu = u + du, vv = v + dv;
+                        if ((!du && !dv) || uu < u0 || uu > u1 || vv < v0 || vv > v1) continue;
+                        if (!seg[(size_t)(vv - V0) * SW + (size_t)(uu - U0)]) continue;
+                        unsigned d = D[(size_t)vv * w + uu];
+                        int k = nz++;
+                        for (; k > 0 && z[k - 1] > d; k--) z[k] = z[k - 1]; /* insertion: at most 8 */
+                        z[k] = d;
+                    }
+                zz = nz == 0 ? D[di] * scale
+                     : nz % 2 ? z[nz / 2] * scale
+                              : (double)(z[nz / 2 - 1] + z[nz / 2]) * 0.5 * scale;
+            }
             cs[3 * q] = ax[u] * zz;
             cs[3 * q + 1] = ay[v] * zz;
             cs[3 * q + 2] = zz;
             q++;
         }
+    }
 }
 
 /* The decode of the rows failed: the decoder's finish reports why. */
