@@ -5,7 +5,8 @@
  *          axial noise and 2% holes (written here, libpng defaults);
  *  "synth": frames of the project's synthetic generator (hs_synth_dataset:
  *          1 subject x 3 frames, default noise, written to a temp folder),
- *          the realistic case.
+ *          the realistic case;
+ *  "cloud": the generator's complete-visibility PLY frames (bench_cloud).
  *
  * For each: (a) PNG decode alone, (b) preprocessing alone, (c) the whole
  * hs_scan_load from files (JSON + PNG). Target: (c) <= 5 ms per frame. Then
@@ -13,7 +14,7 @@
  * levels / PNG filters (what a writer could choose). Each output is
  * summarized by a checksum of its points and normals (determinism check).
  *
- *   build/bench_scan [--quick] [--reps N] [--only blob|synth]
+ *   build/bench_scan [--quick] [--reps N] [--only blob|synth|cloud]
  *   build/bench_scan --population S F [--reps N]
  *
  * --population: the distribution of the load time over S x F fresh
@@ -220,7 +221,7 @@ static void rm_tree(const char *dir) {
 /* A synthetic dataset of S subjects x F frames (the first subject index
  * first) in a new temp folder: *dir gets the folder to remove, folder the
  * dataset inside it. */
-static void synth_into(char *dir, char *folder, size_t folder_size, int S, int F, int first) {
+static void synth_into(char *dir, char *folder, size_t folder_size, int S, int F, int first, int full) {
     if (!mkdtemp(dir)) exit(1);
     snprintf(folder, folder_size, "%s/ds", dir);
     hs_synth_options so;
@@ -229,13 +230,14 @@ static void synth_into(char *dir, char *folder, size_t folder_size, int S, int F
     so.subjects = S;
     so.frames_per_subject = F;
     so.first_subject = first;
+    so.full_visibility = full;
     if (hs_synth_dataset(folder, &so, NULL, NULL) != HS_OK) { fprintf(stderr, "%s\n", hs_last_error()); exit(1); }
 }
 
 static void bench_synth(void) {
     char dir[] = "/tmp/hs_bench_synth_XXXXXX", folder[300];
     double t0 = bench_now();
-    synth_into(dir, folder, sizeof folder, 1, 3, 0);
+    synth_into(dir, folder, sizeof folder, 1, 3, 0, 0);
     printf("  [synth] generated 1 subject x 3 frames in %.0f ms (%s)\n", 1e3 * (bench_now() - t0), folder);
     uint16_t *first = NULL;
     int fw = 0, fh = 0;
@@ -283,6 +285,44 @@ static void bench_synth(void) {
     rm_tree(dir);
 }
 
+/* "cloud": the synthetic generator's complete-visibility frames (PLY, 20000
+ * points with normals, default noise): hs_scan_load as shipped, and the
+ * points out (checksum). No target: the 5 ms is the depth frames'. */
+static void bench_cloud(void) {
+    char dir[] = "/tmp/hs_bench_cloud_XXXXXX", folder[300];
+    synth_into(dir, folder, sizeof folder, 1, 3, 0, 1);
+    double *t = malloc(sizeof(double) * g_reps);
+    for (int fi = 0; fi < 3; fi++) {
+        char json_path[400], what[128];
+        snprintf(json_path, sizeof json_path, "%s/subject_000/frame_%02d.json", folder, fi);
+        hs_scan_info info;
+        memset(&info, 0, sizeof info);
+        uint64_t hp = 0;
+        for (int r = 0; r < g_reps; r++) {
+            hs_scan *sc = NULL;
+            double t0 = bench_now();
+            if (hs_scan_load(json_path, NULL, &sc) != HS_OK) { fprintf(stderr, "%s\n", hs_last_error()); exit(1); }
+            t[r] = bench_now() - t0;
+            hs_scan_get_info(sc, &info);
+            if (r == 0) {
+                size_t n = hs_scan_num_points(sc);
+                double *xyz = malloc(sizeof(double) * 3 * (n ? n : 1)), *nrm = malloc(sizeof(double) * 3 * (n ? n : 1));
+                if (hs_scan_get_points(sc, xyz, 3 * n, nrm, 3 * n) != HS_OK) { fprintf(stderr, "%s\n", hs_last_error()); exit(1); }
+                hp = fnv(fnv(1469598103934665603ull, xyz, n * 3 * sizeof(double)), nrm, n * 3 * sizeof(double));
+                free(xyz);
+                free(nrm);
+            }
+            hs_scan_destroy(sc);
+        }
+        snprintf(what, sizeof what, "[cloud %d] hs_scan_load (JSON + PLY + preprocess)", fi);
+        bench_report(what, bench_median(t, g_reps), 1, "frames", 0, "-");
+        printf("  [cloud %d] points out: %zu of %zu points, checksum %016llx\n", fi, info.num_points, info.num_raw_points,
+               (unsigned long long)hp);
+    }
+    free(t);
+    rm_tree(dir);
+}
+
 static int cmp_double(const void *a, const void *b) {
     double x = *(const double *)a, y = *(const double *)b;
     return x < y ? -1 : x > y;
@@ -295,7 +335,7 @@ static int cmp_double(const void *a, const void *b) {
  * hand's size and where its box ends move the load by a third. */
 static void bench_population(int S, int F) {
     char dir[] = "/tmp/hs_bench_pop_XXXXXX", folder[300];
-    synth_into(dir, folder, sizeof folder, S, F, 7000);
+    synth_into(dir, folder, sizeof folder, S, F, 7000, 0);
     const int n = S * F;
     double *med[2] = {malloc(sizeof(double) * n), malloc(sizeof(double) * n)};
     double *t = malloc(sizeof(double) * g_reps);
@@ -348,5 +388,6 @@ int main(int argc, char **argv) {
     }
     if (!only || !strcmp(only, "blob")) bench_blob();
     if (!only || !strcmp(only, "synth")) bench_synth();
+    if (!only || !strcmp(only, "cloud")) bench_cloud();
     return 0;
 }

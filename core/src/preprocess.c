@@ -1291,10 +1291,35 @@ static void pgrid_near(pgrid *g, const double *P, const double *pts, double r, s
             }
 }
 
-typedef struct { int n; } count_ctx;
-static int count_visit(void *ctx, const double *q) {
-    (void)q;
-    return ++((count_ctx *)ctx)->n >= MIN_NEIGHBOURS;
+/* Whether at least `need` other points lie within r of P (g as for
+ * pgrid_near). The point's own cell is searched first: at a scanner's
+ * density it holds the neighbours, and the search stops there, where
+ * pgrid_near's order (from the far corner of the 5 x 5 x 5 cells) visited a
+ * third of them first (the outlier pass was two thirds of a 20000-point
+ * cloud's load). */
+static int pgrid_has_near(pgrid *g, const double *P, const double *pts, double r, size_t self, int need) {
+    uint32_t c[3];
+    voxel_key(P, g->mn, g->inv, c);
+    const double r2 = r * r;
+    int n = 0;
+    for (int pass = 0; pass < 2; pass++)
+        for (int dz = -2; dz <= 2; dz++)
+            for (int dy = -2; dy <= 2; dy++)
+                for (int dx = -2; dx <= 2; dx++) {
+                    const int centre = !dx && !dy && !dz;
+                    if (pass == 0 ? !centre : centre) continue;
+                    size_t b, e;
+                    if (!pgrid_cell(g, (int64_t)c[0] + dx, (int64_t)c[1] + dy, (int64_t)c[2] + dz, &b, &e))
+                        continue;
+                    for (size_t k = b; k < e; k++) {
+                        const size_t j = g->idx[k];
+                        if (j == self) continue;
+                        const double *q = &pts[3 * j];
+                        const double e0 = q[0] - P[0], e1 = q[1] - P[1], e2 = q[2] - P[2];
+                        if (e0 * e0 + e1 * e1 + e2 * e2 <= r2 && ++n >= need) return 1;
+                    }
+                }
+    return 0;
 }
 typedef struct { pca_acc acc; const double *P; } pca_ctx;
 static int pca_visit(void *ctx, const double *q) {
@@ -1368,11 +1393,7 @@ hs_status hs__preprocess_cloud(const hs__cloud *in, const double *kp, const int3
     if (!p->keep_all) {
         uint8_t *ok = hs__alloc(n, 1, "outliers");
         if (!ok) { st = HS_ERR_NO_MEMORY; goto out; }
-        for (size_t i = 0; i < n; i++) {
-            count_ctx cc = {0};
-            pgrid_near(&g, &P[3 * i], P, PLY_RADIUS, i, count_visit, &cc);
-            ok[i] = cc.n >= MIN_NEIGHBOURS;
-        }
+        for (size_t i = 0; i < n; i++) ok[i] = (uint8_t)pgrid_has_near(&g, &P[3 * i], P, PLY_RADIUS, i, MIN_NEIGHBOURS);
         for (size_t i = 0; i < n; i++)
             if (ok[i]) {
                 if (nk != i) { memmove(&P[3 * nk], &P[3 * i], 3 * sizeof(double)); orig[nk] = orig[i]; }

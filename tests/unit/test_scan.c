@@ -1988,6 +1988,36 @@ static void test_depth_bounds(void) {
         }
 }
 
+/* PLY outlier removal: a point needs 4 other points within 1 cm. Cluster A
+ * (5 points on a 4 mm circle about a centre: each sees the other 4) is kept;
+ * cluster B (4 such points: 3 neighbours each) and cluster C (5 points
+ * 10.5 mm apart, beyond the radius) are dropped. A search that counts one
+ * too few or too many, or misses a cell, fails. */
+static void test_cloud_outliers(void) {
+    double xyz[3 * 14];
+    size_t n = 0;
+    const double centres[3][3] = {{0.0, 0.0, 0.5}, {0.2, 0.0, 0.5}, {-0.2, 0.0, 0.5}};
+    const int counts[3] = {5, 4, 5};
+    for (int c = 0; c < 3; c++)
+        for (int k = 0; k < counts[c]; k++) {
+            const double pi = 3.14159265358979323846;
+            /* C: a regular pentagon whose nearest vertices, 2 rad sin(pi / 5) apart, are 10.5 mm apart */
+            const double a = 2 * pi * k / counts[c], rad = c == 2 ? 0.0105 / (2 * sin(pi / 5)) : 0.004;
+            xyz[3 * n] = centres[c][0] + rad * cos(a);
+            xyz[3 * n + 1] = centres[c][1] + rad * sin(a);
+            xyz[3 * n + 2] = centres[c][2];
+            n++;
+        }
+    hs__cloud in = {n, xyz, NULL}, out;
+    hs__pp_params pp;
+    CHECK_OK(hs__pp_params_from_options(NULL, &pp));
+    CHECK_OK(hs__preprocess_cloud(&in, NULL, NULL, &pp, "outliers.ply", &out));
+    CHECKF(out.n == 5, "%zu points kept, expected cluster A's 5", out.n);
+    for (size_t i = 0; i < out.n; i++)
+        CHECKF(fabs(out.xyz[3 * i]) < 0.005, "kept point %zu at x = %g is not cluster A's", i, out.xyz[3 * i]);
+    hs__cloud_free(&out);
+}
+
 int main(void) {
     snprintf(g_dir, sizeof g_dir, "/tmp/hs_test_scan_XXXXXX");
     if (!mkdtemp(g_dir)) { perror("mkdtemp"); return 2; }
@@ -2005,6 +2035,7 @@ int main(void) {
     RUN(test_preprocess_matches_reference);
     RUN(test_synth_frame_matches_reference);
     RUN(test_threaded_decode);
+    RUN(test_cloud_outliers);
     RUN(test_ply_ascii_round_trip);
     RUN(test_ply_binary_round_trip);
     RUN(test_ply_malformed);
