@@ -9,7 +9,7 @@
  *                     [--clean] [--full] [--no-forearm] [--learn-weights] [--smoothness X] [--shape-prior X]
  *                     [--robust-scale M] [--skin-smoothing P] [--model-skin-smoothing P]
  *                     [--models MDIR] [--test-first 1000] [--oracle | --oracle-span] [--oracle-ref pca|joint]
- *                     [--view-spread DEG] [--factored-shapes DETAIL]
+ *                     [--view-spread DEG] [--factored-shapes DETAIL] [--oracle-population P]
  * Data is synthesized into DIR/train_* and DIR/test_* if not there yet.
  * --models MDIR: each learned model is saved as MDIR/<method>_k<K>.hsm, and
  * one already there is loaded instead of learned (to evaluate fitting
@@ -17,11 +17,14 @@
  * --test-first: index of the first held-out subject (1000; the fits' weights
  * were chosen on subjects from 3000, a validation set).
  * --oracle: what bounds the comparison (see oracle() and testset_models()).
+ * --oracle-population P: a K-mode PCA of P other subjects' own shapes
+ * (population_model()), fitted like the rest.
  */
 #include "bench_util.h"
 #include "bench_truth.h"
 #include "evaluate.h"
 #include "learn.h"
+#include "linalg.h"
 #include "synth.h"
 
 #include <sys/resource.h>
@@ -465,11 +468,95 @@ static void oracle(const char *data, const hs_model *ref, const hs_model *tmpl, 
     }
 }
 
+/* --oracle-population P: the best K-dimensional linear span of the
+ * population itself, as far as this bench can tell. P subjects from seed
+ * `first` (disjoint from training, test and validation sets) are each
+ * completed from 6 clean, complete frames (their own shapes, as oracle()
+ * makes them), and the PCA of those P shapes, mean and K-1 modes of unit
+ * spread, becomes a model with ref's skin and pose prior. With P >> 20
+ * this is close to the population's own principal subspace: what no model
+ * learned from 20 subjects' scans should be expected to beat when it is
+ * fitted to the test frames as every model is. Saved as
+ * MDIR/population<P>_k<K>.hsm (so --oracle-span --oracle-ref
+ * population<P> gives its span with each test subject's beta*). */
+static hs_model *population_model(const char *data, const hs_model *ref, const hs_model *tmpl, int P, int first,
+                                  int K) {
+    const int nv = ref->nv;
+    const size_t nv3 = 3 * (size_t)nv, D = nv3 + 3 * HS_NUM_JOINTS;
+    double *X = malloc(sizeof(double) * (size_t)P * D), *G = calloc((size_t)P * P, sizeof(double));
+    double *U = malloc(sizeof(double) * (size_t)P * P), *ev = malloc(sizeof(double) * (size_t)P);
+    double *B = calloc((size_t)K * D, sizeof(double)), *V = malloc(sizeof(double) * (size_t)K * nv3);
+    double *L = malloc(sizeof(double) * (size_t)K * 3 * HS_NUM_JOINTS), *sig = calloc((size_t)K, sizeof(double));
+    if (!X || !G || !U || !ev || !B || !V || !L || !sig || K > P) {
+        fprintf(stderr, "population: out of memory, or K = %d > P = %d\n", K, P);
+        exit(1);
+    }
+    const double t0 = bench_now();
+    for (int p = 0; p < P; p++) {
+        char dir[1024];
+        snprintf(dir, sizeof dir, "%s/oracle_subject%d_f6%s", data, first + p, g_pop_tag);
+        synth(dir, 1, 6, first + p, 1, 1, 0, 0);
+        hs_dataset *ds = NULL;
+        hs__frames d;
+        if (hs_dataset_open(dir, &ds) != HS_OK ||
+            hs__frames_load_dataset(ds, tmpl, 2000, NULL, NULL, bench_now(), &d) != HS_OK) {
+            fprintf(stderr, "population %s: %s\n", dir, hs_last_error());
+            exit(1);
+        }
+        hs_model *own = learn_default(tmpl, &d, HS_LEARN_PCA, 1, dir);
+        memcpy(X + (size_t)p * D, own->basis_v, sizeof(double) * nv3);
+        memcpy(X + (size_t)p * D + nv3, own->basis_l, sizeof(double) * 3 * HS_NUM_JOINTS);
+        hs_model_destroy(own);
+        hs__frames_free(&d);
+        hs_dataset_destroy(ds);
+        if ((p + 1) % 10 == 0) fprintf(stderr, "population: %d / %d shapes, %.0f s\n", p + 1, P, bench_now() - t0);
+    }
+    double *mean = B;
+    for (int p = 0; p < P; p++)
+        for (size_t i = 0; i < D; i++) mean[i] += X[(size_t)p * D + i] / P;
+    for (int a = 0; a < P; a++)
+        for (int b = a; b < P; b++) {
+            double acc = 0;
+            for (size_t i = 0; i < D; i++) acc += (X[(size_t)a * D + i] - mean[i]) * (X[(size_t)b * D + i] - mean[i]);
+            G[a * P + b] = G[b * P + a] = acc;
+        }
+    if (hs__sym_eigen(P, G, ev, U) != HS_OK) {
+        fprintf(stderr, "population: %s\n", hs_last_error());
+        exit(1);
+    }
+    double total = 0, kept = 0;
+    for (int i = 0; i < P; i++) total += ev[i] > 0 ? ev[i] : 0;
+    for (int k = 1; k < K; k++) { /* mode = sigma e, e = Y^T u / sqrt(lam), sigma = sqrt(lam / P) */
+        const double lam = ev[k - 1], scale = 1 / sqrt((double)P);
+        kept += lam;
+        for (int p = 0; p < P; p++)
+            for (size_t i = 0; i < D; i++) B[(size_t)k * D + i] += scale * U[p * P + (k - 1)] * (X[(size_t)p * D + i] - mean[i]);
+        sig[k] = 1;
+    }
+    printf("population: PCA of %d subjects' own shapes in %.0f s; %d modes hold %.1f %% of their variance\n", P,
+           bench_now() - t0, K - 1, total > 0 ? 100 * kept / total : 0);
+    for (int k = 0; k < K; k++) {
+        memcpy(V + (size_t)k * nv3, B + (size_t)k * D, sizeof(double) * nv3);
+        memcpy(L + (size_t)k * 3 * HS_NUM_JOINTS, B + (size_t)k * D + nv3, sizeof(double) * 3 * HS_NUM_JOINTS);
+    }
+    hs__model_parts mp = {.nv = nv, .nf = ref->nf, .K = K, .ndof = ref->ndof, .faces = ref->faces,
+                          .basis_v = V, .basis_l = L, .skin_j = ref->skin_j, .skin_w = ref->skin_w,
+                          .dofs = ref->dofs, .beta_sigma = sig, .frames = ref->frames, .pose_n = ref->pose_n,
+                          .pose_mean = ref->pose_mean, .pose_cov = ref->pose_cov};
+    hs_model *m = NULL;
+    if (hs__model_create(&mp, &m) != HS_OK) {
+        fprintf(stderr, "population model: %s\n", hs_last_error());
+        exit(1);
+    }
+    free(X); free(G); free(U); free(ev); free(B); free(V); free(L); free(sig);
+    return m;
+}
+
 int main(int argc, char **argv) {
     const char *data = "/tmp/hs_bench_data", *method = "all", *models_dir = NULL;
     int S = 20, F = 5, N = 1000, K = 6, TS = 5, TF = 2, TFIRST = 1000, rounds = 0, iters = 0, clean = 0, full = 0, nofa = 0, learnw = 0;
     double smooth = 0, robust = 0;
-    int oracle_mode = 0;
+    int oracle_mode = 0, population = 0;
     const char *oracle_ref = "pca";
     for (int i = 1; i < argc; i++) {
         if (!strcmp(argv[i], "--data") && i + 1 < argc) data = argv[++i];
@@ -504,6 +591,7 @@ int main(int argc, char **argv) {
         else if (!strcmp(argv[i], "--oracle")) oracle_mode = 1;
         else if (!strcmp(argv[i], "--oracle-span")) oracle_mode = 2;
         else if (!strcmp(argv[i], "--oracle-ref") && i + 1 < argc) oracle_ref = argv[++i];
+        else if (!strcmp(argv[i], "--oracle-population") && i + 1 < argc) population = atoi(argv[++i]);
         else { fprintf(stderr, "unknown argument %s\n", argv[i]); return 2; }
     }
     bench_print_machine("bench_learn");
@@ -612,6 +700,23 @@ int main(int argc, char **argv) {
             return 1;
         }
         oracle(data, ref, tmpl, dte, TS, TFIRST, TF, N, oracle_mode == 2);
+        hs_model_destroy(ref);
+    }
+    if (population > 0) {
+        char rpath[700], label[32];
+        hs_model *ref = NULL;
+        snprintf(rpath, sizeof rpath, "%s/joint_k%d.hsm", models_dir ? models_dir : ".", K);
+        if (!models_dir || hs_model_load(rpath, &ref) != HS_OK) {
+            fprintf(stderr, "--oracle-population takes skin and pose prior from --models DIR (joint_k%d.hsm): %s\n", K,
+                    models_dir ? hs_last_error() : "no --models");
+            return 1;
+        }
+        hs_model *pm = population_model(data, ref, tmpl, population, 20000, K);
+        snprintf(label, sizeof label, "population%d", population);
+        snprintf(rpath, sizeof rpath, "%s/%s_k%d.hsm", models_dir, label, K);
+        if (hs_model_save(pm, rpath) != HS_OK) fprintf(stderr, "%s\n", hs_last_error());
+        evaluate(pm, dte, TS, TF, N, label);
+        hs_model_destroy(pm);
         hs_model_destroy(ref);
     }
     hs__frames_free(&d);
