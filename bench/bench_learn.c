@@ -30,7 +30,8 @@
 #include <sys/resource.h>
 #include <sys/stat.h>
 
-static double g_shape_prior = 1.0; /* --shape-prior: weight multiplier of the beta prior in fitting */
+static double g_shape_prior = HS__FIT_SHAPE_PRIOR; /* --shape-prior: multiplier of the beta prior's weight in
+                                                       fitting (the library's fits: HS__FIT_SHAPE_PRIOR) */
 static double g_fit_tol = 0;       /* --fit-tolerance: function tolerance of the fits (0: default) */
 static int g_fit_iters = HS__FIT_ITERATIONS; /* --fit-iterations (hs_fit_frames's default) */
 

@@ -91,6 +91,13 @@ def main(out):
         fitted = runs.get("partial_K%d" % k4, ({}, {}, {}))[1]
         if "joint" in fitted:
             oracle["joint"] = fitted["joint"]
+        whole = runs.get("complete_K%d_on_partial" % k4, ({}, {}, {}))[1]
+        for m in ("pca", "joint"):
+            if m in whole:
+                oracle["whole " + m] = whole[m]
+        for m, res in runs.get("partial_K%d_population" % k4, ({}, {}, {}))[1].items():
+            if m.startswith("population"):
+                oracle["population"] = res
         if "oracle" in oracle:
             lines.append("## What bounds the comparison (K = %d, partial, 2 frames)" % k4)
             lines.append("")
@@ -101,14 +108,22 @@ def main(out):
                          "test subjects*: the PCA baseline and the joint fit with the same K, learned from "
                          "those same complete, clean frames of all the test subjects, then fitted like the "
                          "others: what a K-component model could reach if it had been learned from the very "
-                         "subjects it is tested on. What the last row leaves is the error of poses from two "
-                         "partial views, which no shape model removes.")
+                         "subjects it is tested on. *Learned from complete, clean scans*: the complete runs' "
+                         "models (the same training subjects, seen whole and without noise), fitted to these "
+                         "partial test frames: what learning from partial, noisy scans costs. *PCA of other "
+                         "subjects' own shapes*: as many other subjects as the training set, each completed "
+                         "from 6 clean, complete frames, and their PCA. What the last row leaves is the error "
+                         "of poses from two partial views, which no shape model removes.")
             lines.append("")
             lines.append("| shape model | posed | neutral | posed, ahead of the PCA baseline |")
             lines.append("| --- | --- | --- | --- |")
             base = float(oracle["pca"]["posed_mean"]) if "pca" in oracle else None
             for label, m in (("PCA baseline, beta fitted", "pca"), ("joint fit, beta fitted", "joint"),
                              ("PCA span, `beta*`", "beta*"), ("joint span, `beta*`", "joint beta*"),
+                             ("PCA learned from complete, clean scans of the training subjects", "whole pca"),
+                             ("joint fit learned from complete, clean scans of the training subjects",
+                              "whole joint"),
+                             ("PCA of other subjects' own shapes, as many as the training set", "population"),
                              ("PCA learned from the test subjects, beta fitted", "testset_pca"),
                              ("joint fit learned from the test subjects, beta fitted", "testset_joint"),
                              ("own shape (oracle)", "oracle")):

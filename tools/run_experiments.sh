@@ -35,10 +35,10 @@ run() { # name, args...
 # same models another way (learning is deterministic: the same data and
 # options give the same model); models left by an earlier invocation, maybe
 # of other code, are not reused.
-rm -rf "$out"/models_K*
+rm -rf "$out"/models_K* "$out"/models_complete_K*
 for K in $KS; do
   run "partial_K$K" --components "$K" --test-frames 2 --models "$out/models_K$K"
-  run "complete_K$K" --components "$K" --test-frames 2 --clean --full
+  run "complete_K$K" --components "$K" --test-frames 2 --clean --full --models "$out/models_complete_K$K"
 done
 K4="${HS_EXP_K:-4}"
 for T in 1 5; do run "partial_K${K4}_frames$T" --components "$K4" --test-frames "$T" --models "$out/models_K${K4}"; done
@@ -54,6 +54,13 @@ run "partial_K${K4}_oracle" --components "$K4" --test-frames 2 --method pca --mo
 # the joint model's span with each subject's best beta, likewise
 run "partial_K${K4}_oracle_joint" --components "$K4" --test-frames 2 --method template --models "$out/models_K${K4}" \
   --oracle-span --oracle-ref joint
+# the learners given their training subjects whole and clean: the complete
+# runs' models fitted to the partial, noisy test frames (what learning from
+# partial, noisy scans costs), and a PCA of as many other subjects' own
+# shapes (bench_learn --oracle-population)
+run "complete_K${K4}_on_partial" --components "$K4" --test-frames 2 --models "$out/models_complete_K${K4}"
+run "partial_K${K4}_population" --components "$K4" --test-frames 2 --method template --models "$out/models_K${K4}" \
+  --oracle-population "$S"
 # Debian's python3 has the matplotlib the install step brings (a pyenv python may not)
 py=python3; [ -x /usr/bin/python3 ] && py=/usr/bin/python3
 "$py" tools/experiments_report.py "$out"

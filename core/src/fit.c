@@ -95,7 +95,7 @@ hs_status hs_fit_frames(const hs_model *model, const char *const *frames, size_t
     if (st == HS_OK) {
         memcpy(f->mirrored, d.mirrored, num_frames);
         hs__run run = {progress, user, t0, 0, 2, o.threads, 0, 0, 0};
-        st = hs__fit_frames(model, &d, &run, o.iterations, 1.0, &f->res);
+        st = hs__fit_frames(model, &d, &run, o.iterations, HS__FIT_SHAPE_PRIOR, &f->res);
     }
     hs__frames_free(&d);
     if (st != HS_OK) { hs_fit_destroy(f); return st; }

@@ -76,6 +76,18 @@ void hs__fit_result_free(hs__fit_result *r);
  * subjects, docs/learning.md). */
 #define HS__FIT_ITERATIONS 1
 
+/* The weight of a fit's shape prior (beta_k ~ N(0, 1) per mode), times the
+ * learning problem's: hs_fit_frames' shape_prior. Chosen on the validation
+ * subjects with session 19's points (standard models; posed mm, PCA /
+ * joint): 3000-3019 from 2 frames, x1 1.213 / 1.130, x0.5 1.194 / 1.119,
+ * x0.25 1.190 / 1.116, x0.1 1.190 / 1.115; from 1 frame x1 1.188 / 1.174,
+ * x0.5 1.166 / 1.171, x0.1 1.193 / 1.184; 5000-5039 from 2 frames x1
+ * 1.174 / 1.122, x0.5 1.150 / 1.109. The points became less noisy, so the
+ * data can carry more of beta. (Learning's re-posing keeps x1.) */
+#ifndef HS__FIT_SHAPE_PRIOR
+#define HS__FIT_SHAPE_PRIOR 0.5
+#endif
+
 #ifdef __cplusplus
 }
 #endif
