@@ -650,8 +650,9 @@ HS_API hs_status hs_synth_dataset(const char *folder, const hs_synth_options *op
  *  5. subsampling to at most max_points points spread evenly over the
  *     surface (a voxel grid, each cell's point nearest its centre, then
  *     farthest-point sampling; image frames are placed in the grid at the
- *     median depth of their 8 neighbours, so that the choice does not
- *     prefer the pixels the sensor's noise moved, and keep their own depth;
+ *     median depth of their 8 neighbours, PLY points at the mean of the
+ *     points within 3 mm, so that the choice does not prefer the points
+ *     the sensor's noise moved; the points keep their own positions;
  *     deterministic: the same input gives the same points on every run and
  *     machine);
  *  6. normals: PCA of the 5x5 pixel neighbourhood (image frames) or of the

@@ -31,7 +31,9 @@
  *     max_points cells. Image frames are placed in the grid, and chosen,
  *     by where their neighbours put them: each pixel at the median depth of
  *     its 8-neighbours among the candidates (its own depth without any);
- *     the points kept have their own measured depth. Entirely
+ *     PLY points at the mean of the other points within 3 mm (their own
+ *     position without any). The points kept have their own measured
+ *     positions. Entirely
  *     deterministic; the result is in input order.
  *  6. Normals. Image frames: PCA of the continuous valid pixels of the 5x5
  *     window (continuity tau scaled by the pixel distance); PLY frames
@@ -1330,6 +1332,113 @@ static int pca_visit(void *ctx, const double *q) {
     return c->acc.n >= 256;
 }
 
+/* Where the subsampler looks for each point of a cloud: the mean of the
+ * other points within CLOUD_NEAR of it, its own position without any. The
+ * reason is image frames' (neighbour_positions): choosing by a point's own
+ * position selects its noise. On a convex surface more of the space a
+ * point's noise can move it into lies outside, so one point per occupied
+ * voxel cell prefers the points moved outwards, and fits came out fat
+ * (docs/learning.md, "What bounds the lead"). The kept points keep their
+ * own positions. 3 mm holds ~9 neighbours at the synthetic clouds' spacing
+ * (20000 points over a hand and wrist); a sparser cloud's points keep more
+ * of their own positions.
+ *
+ * The search: cells of CLOUD_NEAR, the points sorted by cell (z, then y,
+ * then x), so a row of 3 cells is one run of the sorted array; for each of
+ * the 9 rows around a point, its run's ends only move forward as the
+ * points are visited in that order, so they are two cursors each. A hashed
+ * grid's look-ups of every cell near each point cost 60-75 ms per 20000
+ * points; this ~3 (bench_scan --only cloud). */
+#ifndef CLOUD_NEAR
+#define CLOUD_NEAR 0.003
+#endif
+#define CLOUD_AXIS_MAX ((1u << 20) - 1) /* cells per axis, so x + 1 fits its 21 bits */
+
+/* LSD radix sort of (key, value) by key, 16 bits a pass (keys < 2^63). */
+static hs_status radix_sort_keys(uint64_t *K, uint32_t *V, size_t n) {
+    uint64_t *K2 = hs__alloc(n, sizeof(uint64_t), "subsample");
+    uint32_t *V2 = hs__alloc(n, sizeof(uint32_t), "subsample");
+    size_t *cnt = hs__alloc(65536, sizeof(size_t), "subsample");
+    if (!K2 || !V2 || !cnt) { free(K2); free(V2); free(cnt); return HS_ERR_NO_MEMORY; }
+    for (int shift = 0; shift < 64; shift += 16) {
+        memset(cnt, 0, 65536 * sizeof(size_t));
+        for (size_t i = 0; i < n; i++) cnt[(K[i] >> shift) & 0xffff]++;
+        if (cnt[K[0] >> shift & 0xffff] == n) continue; /* one digit: nothing moves */
+        for (size_t d = 0, acc = 0; d < 65536; d++) { const size_t c = cnt[d]; cnt[d] = acc; acc += c; }
+        for (size_t i = 0; i < n; i++) {
+            const size_t o = cnt[(K[i] >> shift) & 0xffff]++;
+            K2[o] = K[i];
+            V2[o] = V[i];
+        }
+        memcpy(K, K2, n * sizeof(uint64_t));
+        memcpy(V, V2, n * sizeof(uint32_t));
+    }
+    free(K2); free(V2); free(cnt);
+    return HS_OK;
+}
+
+static uint64_t cloud_key(uint64_t x, uint64_t y, uint64_t z) { return x | y << 21 | z << 42; }
+
+static hs_status cloud_neighbour_positions(const double *P, size_t n, double *cs) {
+    double mn[3], mx[3];
+    bbox(P, n, mn, mx);
+    const double inv = 1.0 / CLOUD_NEAR;
+    for (int k = 0; k < 3; k++)
+        if (!((mx[k] - mn[k]) * inv < CLOUD_AXIS_MAX) || n > UINT32_MAX) { /* kilometres of cloud: choose as given */
+            memcpy(cs, P, n * 3 * sizeof(double));
+            return HS_OK;
+        }
+    uint64_t *K = hs__alloc(n, sizeof(uint64_t), "subsample");
+    uint32_t *I = hs__alloc(n, sizeof(uint32_t), "subsample");
+    double *Q = hs__alloc(n, 3 * sizeof(double), "subsample");
+    hs_status st = K && I && Q ? HS_OK : HS_ERR_NO_MEMORY;
+    if (st == HS_OK) {
+        for (size_t i = 0; i < n; i++) {
+            uint64_t c[3];
+            for (int k = 0; k < 3; k++) c[k] = (uint64_t)((P[3 * i + k] - mn[k]) * inv);
+            K[i] = cloud_key(c[0], c[1], c[2]);
+            I[i] = (uint32_t)i;
+        }
+        st = radix_sort_keys(K, I, n);
+    }
+    if (st == HS_OK) {
+        /* the points in sorted order: each row's candidates are contiguous */
+        for (size_t k = 0; k < n; k++) memcpy(&Q[3 * k], &P[3 * (size_t)I[k]], 3 * sizeof(double));
+        const uint64_t M = (1u << 21) - 1;
+        const double r2 = CLOUD_NEAR * CLOUD_NEAR;
+        size_t lo[9] = {0}, hi[9] = {0};
+        for (size_t s = 0; s < n; s++) {
+            const uint64_t x = K[s] & M, y = K[s] >> 21 & M, z = K[s] >> 42;
+            const double *p = &Q[3 * s];
+            double sum[3] = {0, 0, 0};
+            int cnt = 0;
+            for (int r = 0; r < 9; r++) {
+                const int dy = r % 3 - 1, dz = r / 3 - 1;
+                if ((dy < 0 && y == 0) || (dz < 0 && z == 0)) continue; /* no such row */
+                const uint64_t yy = y + (uint64_t)(int64_t)dy, zz = z + (uint64_t)(int64_t)dz;
+                const uint64_t first = cloud_key(x > 0 ? x - 1 : 0, yy, zz), last = cloud_key(x + 1, yy, zz);
+                while (lo[r] < n && K[lo[r]] < first) lo[r]++;
+                if (hi[r] < lo[r]) hi[r] = lo[r];
+                while (hi[r] < n && K[hi[r]] <= last) hi[r]++;
+                for (size_t k = lo[r]; k < hi[r]; k++) {
+                    const double *q = &Q[3 * k];
+                    const double e0 = q[0] - p[0], e1 = q[1] - p[1], e2 = q[2] - p[2];
+                    if (k != s && e0 * e0 + e1 * e1 + e2 * e2 <= r2) {
+                        hs__v3_add(sum, q, sum);
+                        cnt++;
+                    }
+                }
+            }
+            double *c = &cs[3 * (size_t)I[s]];
+            if (cnt == 0) memcpy(c, p, 3 * sizeof(double));
+            else
+                for (int k = 0; k < 3; k++) c[k] = sum[k] / cnt;
+        }
+    }
+    free(K); free(I); free(Q);
+    return st;
+}
+
 hs_status hs__preprocess_cloud(const hs__cloud *in, const double *kp, const int32_t *present,
                                const hs__pp_params *p, const char *name, hs__cloud *out) {
     memset(out, 0, sizeof *out);
@@ -1338,6 +1447,7 @@ hs_status hs__preprocess_cloud(const hs__cloud *in, const double *kp, const int3
     double *P = hs__alloc(in->n, 3 * sizeof(double), "cloud");
     size_t *orig = hs__alloc(in->n, sizeof(size_t), "cloud");
     size_t *sel = NULL;
+    double *cs = NULL; /* the subsampler's positions */
     pgrid g;
     memset(&g, 0, sizeof g);
     if (!P || !orig) { st = HS_ERR_NO_MEMORY; goto out; }
@@ -1404,11 +1514,19 @@ hs_status hs__preprocess_cloud(const hs__cloud *in, const double *kp, const int3
     } else {
         nk = n;
     }
-    /* 5. subsample */
+    /* 5. subsample, choosing by where each point's neighbours say it is */
     size_t m = p->keep_all ? nk : (size_t)p->max_points, ns = 0;
     sel = hs__alloc(nk < m ? nk : m, sizeof(size_t), "subsample");
     if (!sel) { st = HS_ERR_NO_MEMORY; goto out; }
-    st = hs__pp_subsample(P, nk, m, sel, &ns);
+    const double *sp = P;
+    if (nk > m) {
+        cs = hs__alloc(nk, 3 * sizeof(double), "subsample");
+        if (!cs) { st = HS_ERR_NO_MEMORY; goto out; }
+        st = cloud_neighbour_positions(P, nk, cs);
+        if (st != HS_OK) goto out;
+        sp = cs;
+    }
+    st = hs__pp_subsample(sp, nk, m, sel, &ns);
     if (st != HS_OK) goto out;
     out->xyz = hs__alloc(ns, 3 * sizeof(double), "scan points");
     out->nrm = hs__alloc(ns, 3 * sizeof(double), "scan normals");
@@ -1441,7 +1559,7 @@ hs_status hs__preprocess_cloud(const hs__cloud *in, const double *kp, const int3
     }
 out:
     pgrid_free(&g);
-    free(P); free(orig); free(sel);
+    free(P); free(orig); free(sel); free(cs);
     if (st != HS_OK) hs__cloud_free(out);
     return st;
 }

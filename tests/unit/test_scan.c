@@ -2018,6 +2018,66 @@ static void test_cloud_outliers(void) {
     hs__cloud_free(&out);
 }
 
+/* PLY subsampling chooses by the neighbours' positions: a finger-sized
+ * sphere (8 mm) sampled with 1 mm of radial noise, 6000 points down to
+ * 400. Chosen by their own positions (hs__pp_subsample on the points as
+ * given), one point per voxel cell prefers the points the noise moved
+ * outwards, where there is more room: the kept points lie +0.45 mm out on
+ * average. Chosen at the mean of their neighbours within 3 mm, +0.32: a 3
+ * mm ball around a point moved outwards still holds more of the neighbours
+ * moved outwards, so the rule takes out only part of the bias (image
+ * frames' pixel neighbours do not depend on the noise, docs/learning.md). */
+static void test_cloud_subsample_less_biased(void) {
+    enum { NPT = 6000 };
+    const double R = 0.008, c[3] = {0.0, 0.0, 0.5};
+    double *xyz = malloc(sizeof(double) * 3 * NPT);
+    g_rs = 777;
+    for (int i = 0; i < NPT; i++) {
+        double d[3], l;
+        do { /* a uniform direction */
+            for (int k = 0; k < 3; k++) d[k] = 2 * urand() - 1;
+            l = sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+        } while (l > 1 || l < 1e-3);
+        /* radial noise, sd 1 mm (sum of 12 uniforms) */
+        double e = -6;
+        for (int k = 0; k < 12; k++) e += urand();
+        const double r = R + 0.001 * e;
+        for (int k = 0; k < 3; k++) xyz[3 * i + k] = c[k] + r * d[k] / l;
+    }
+    hs__cloud in = {NPT, xyz, NULL}, out;
+    hs_scan_options o;
+    memset(&o, 0, sizeof o);
+    o.size = sizeof o;
+    o.max_points = 400;
+    hs__pp_params pp;
+    CHECK_OK(hs__pp_params_from_options(&o, &pp));
+    CHECK_OK(hs__preprocess_cloud(&in, NULL, NULL, &pp, "sphere.ply", &out));
+    double all = 0, kept = 0;
+    for (int i = 0; i < NPT; i++)
+        all += sqrt(pow(xyz[3 * i] - c[0], 2) + pow(xyz[3 * i + 1] - c[1], 2) + pow(xyz[3 * i + 2] - c[2], 2)) - R;
+    for (size_t i = 0; i < out.n; i++)
+        kept += sqrt(pow(out.xyz[3 * i] - c[0], 2) + pow(out.xyz[3 * i + 1] - c[1], 2) +
+                     pow(out.xyz[3 * i + 2] - c[2], 2)) - R;
+    all /= NPT;
+    kept /= out.n ? (double)out.n : 1;
+    /* the same cloud chosen by its own positions */
+    size_t sel[400], ns = 0;
+    double own = 0;
+    CHECK_OK(hs__pp_subsample(xyz, NPT, 400, sel, &ns));
+    for (size_t i = 0; i < ns; i++)
+        own += sqrt(pow(xyz[3 * sel[i]] - c[0], 2) + pow(xyz[3 * sel[i] + 1] - c[1], 2) +
+                    pow(xyz[3 * sel[i] + 2] - c[2], 2)) - R;
+    own /= ns ? (double)ns : 1;
+    printf("  sphere: radial offset of all points %+.3f mm; of the %zu kept %+.3f mm, chosen by their own positions %+.3f\n",
+           1e3 * all, out.n, 1e3 * kept, 1e3 * own);
+    CHECK(out.n == 400 && ns == 400);
+    CHECKF(fabs(all) < 0.0001, "the sample itself is %+.3f mm off the sphere", 1e3 * all);
+    CHECKF(kept - all < 0.8 * (own - all), "kept points %+.3f mm off the sphere, by their own positions %+.3f: the "
+           "neighbours' positions take out less than a fifth of the bias", 1e3 * kept, 1e3 * own);
+    hs__cloud_free(&out);
+    free(xyz);
+}
+
 int main(void) {
     snprintf(g_dir, sizeof g_dir, "/tmp/hs_test_scan_XXXXXX");
     if (!mkdtemp(g_dir)) { perror("mkdtemp"); return 2; }
@@ -2036,6 +2096,7 @@ int main(void) {
     RUN(test_synth_frame_matches_reference);
     RUN(test_threaded_decode);
     RUN(test_cloud_outliers);
+    RUN(test_cloud_subsample_less_biased);
     RUN(test_ply_ascii_round_trip);
     RUN(test_ply_binary_round_trip);
     RUN(test_ply_malformed);
