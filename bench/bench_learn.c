@@ -400,6 +400,20 @@ static void testset_models(const hs__frames *set, int K, const hs_model *tmpl, c
     }
 }
 
+/* Test subject `index`'s 6 clean, complete frames (synthesized into
+ * data/oracle_subject<index>_f6 once), opened and loaded at 2000 points
+ * per frame with `model`'s rest pose; exits on failure. */
+static void oracle_subject(const char *data, int index, const hs_model *model, hs_dataset **ds, hs__frames *d) {
+    char dir[1024];
+    snprintf(dir, sizeof dir, "%s/oracle_subject%d_f6%s", data, index, g_pop_tag);
+    synth(dir, 1, 6, index, 1, 1, 0, 0);
+    *ds = NULL;
+    if (hs_dataset_open(dir, ds) != HS_OK || hs__frames_load_dataset(*ds, model, 2000, NULL, NULL, bench_now(), d) != HS_OK) {
+        fprintf(stderr, "oracle %s: %s\n", dir, hs_last_error());
+        exit(1);
+    }
+}
+
 /* --oracle: what a shape model that is already right would reach. For each
  * test subject, from 6 clean, complete frames of that subject alone:
  *  - beta*: ref fitted to them; its V(beta*), L(beta*) are then held in the
@@ -423,14 +437,12 @@ static void oracle(const char *data, const hs_model *ref, const hs_model *tmpl, 
     for (int s = 0; s < subjects; s++) {
         char dir[1024];
         snprintf(dir, sizeof dir, "%s/oracle_subject%d_f6%s", data, first + s, g_pop_tag);
-        synth(dir, 1, 6, first + s, 1, 1, 0, 0);
         hs_dataset *ds = NULL;
         hs__frames d;
         hs__fit_result res = {0};
         hs__run run = {NULL, NULL, bench_now(), 0, 1, 1, 0, 0, 0};
-        if (hs_dataset_open(dir, &ds) != HS_OK ||
-            hs__frames_load_dataset(ds, ref, 2000, NULL, NULL, bench_now(), &d) != HS_OK ||
-            hs__fit_frames(ref, &d, &run, HS__FIT_ITERATIONS, 1.0, &res) != HS_OK) {
+        oracle_subject(data, first + s, ref, &ds, &d);
+        if (hs__fit_frames(ref, &d, &run, HS__FIT_ITERATIONS, 1.0, &res) != HS_OK) {
             fprintf(stderr, "oracle %s: %s\n", dir, hs_last_error());
             exit(1);
         }
@@ -494,17 +506,10 @@ static hs_model *population_model(const char *data, const hs_model *ref, const h
     }
     const double t0 = bench_now();
     for (int p = 0; p < P; p++) {
-        char dir[1024];
-        snprintf(dir, sizeof dir, "%s/oracle_subject%d_f6%s", data, first + p, g_pop_tag);
-        synth(dir, 1, 6, first + p, 1, 1, 0, 0);
         hs_dataset *ds = NULL;
         hs__frames d;
-        if (hs_dataset_open(dir, &ds) != HS_OK ||
-            hs__frames_load_dataset(ds, tmpl, 2000, NULL, NULL, bench_now(), &d) != HS_OK) {
-            fprintf(stderr, "population %s: %s\n", dir, hs_last_error());
-            exit(1);
-        }
-        hs_model *own = learn_default(tmpl, &d, HS_LEARN_PCA, 1, dir);
+        oracle_subject(data, first + p, tmpl, &ds, &d);
+        hs_model *own = learn_default(tmpl, &d, HS_LEARN_PCA, 1, "population");
         memcpy(X + (size_t)p * D, own->basis_v, sizeof(double) * nv3);
         memcpy(X + (size_t)p * D + nv3, own->basis_l, sizeof(double) * 3 * HS_NUM_JOINTS);
         hs_model_destroy(own);

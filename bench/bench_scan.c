@@ -79,6 +79,32 @@ static double median_decode(const unsigned char *bytes, size_t size, int w, int 
     return m;
 }
 
+/* The median of g_reps hs_scan_load of json_path (hs__scan_threaded as
+ * set); info receives the frame's; checksum (if not NULL) the FNV hash of
+ * the first load's points and normals. */
+static double load_median(const char *json_path, hs_scan_info *info, uint64_t *checksum) {
+    double *t = malloc(sizeof(double) * g_reps);
+    for (int r = 0; r < g_reps; r++) {
+        hs_scan *sc = NULL;
+        double t0 = bench_now();
+        if (hs_scan_load(json_path, NULL, &sc) != HS_OK) { fprintf(stderr, "%s\n", hs_last_error()); exit(1); }
+        t[r] = bench_now() - t0;
+        hs_scan_get_info(sc, info);
+        if (r == 0 && checksum) {
+            size_t n = hs_scan_num_points(sc);
+            double *xyz = malloc(sizeof(double) * 3 * (n ? n : 1)), *nrm = malloc(sizeof(double) * 3 * (n ? n : 1));
+            if (hs_scan_get_points(sc, xyz, 3 * n, nrm, 3 * n) != HS_OK) { fprintf(stderr, "%s\n", hs_last_error()); exit(1); }
+            *checksum = fnv(fnv(1469598103934665603ull, xyz, n * 3 * sizeof(double)), nrm, n * 3 * sizeof(double));
+            free(xyz);
+            free(nrm);
+        }
+        hs_scan_destroy(sc);
+    }
+    double m = bench_median(t, g_reps);
+    free(t);
+    return m;
+}
+
 /* (a), (b), (c) for one frame: json_path + its PNG; fr describes the decoded
  * frame (for (b)). */
 static void bench_frame(const char *label, const char *json_path, const char *png_path, hs__depth_frame *fr) {
@@ -117,16 +143,9 @@ static void bench_frame(const char *label, const char *json_path, const char *pn
     const char *mode_name[3] = {"JSON + PNG + preprocess, as shipped", "one thread", "rows always decoded on a worker"};
     for (int mi = 0; mi < 3; mi++) {
         hs__scan_threaded = modes[mi];
-        for (int r = 0; r < g_reps; r++) {
-            hs_scan *sc = NULL;
-            double t0 = bench_now();
-            if (hs_scan_load(json_path, NULL, &sc) != HS_OK) { fprintf(stderr, "%s\n", hs_last_error()); exit(1); }
-            t[r] = bench_now() - t0;
-            hs_scan_get_info(sc, &info);
-            hs_scan_destroy(sc);
-        }
+        const double tm = load_median(json_path, &info, NULL);
         snprintf(what, sizeof what, "[%s] hs_scan_load (%s)", label, mode_name[mi]);
-        bench_report(what, bench_median(t, g_reps), 1, "frames", mi == 0 ? 5e-3 : 0, mi == 0 ? "<= 5 ms" : "-");
+        bench_report(what, tm, 1, "frames", mi == 0 ? 5e-3 : 0, mi == 0 ? "<= 5 ms" : "-");
     }
     hs__scan_threaded = 1;
     printf("  [%s] points out: %zu of %zu valid pixels, checksum %016llx\n", label, npts, info.num_raw_points,
@@ -291,35 +310,18 @@ static void bench_synth(void) {
 static void bench_cloud(void) {
     char dir[] = "/tmp/hs_bench_cloud_XXXXXX", folder[300];
     synth_into(dir, folder, sizeof folder, 1, 3, 0, 1);
-    double *t = malloc(sizeof(double) * g_reps);
     for (int fi = 0; fi < 3; fi++) {
         char json_path[400], what[128];
         snprintf(json_path, sizeof json_path, "%s/subject_000/frame_%02d.json", folder, fi);
         hs_scan_info info;
         memset(&info, 0, sizeof info);
         uint64_t hp = 0;
-        for (int r = 0; r < g_reps; r++) {
-            hs_scan *sc = NULL;
-            double t0 = bench_now();
-            if (hs_scan_load(json_path, NULL, &sc) != HS_OK) { fprintf(stderr, "%s\n", hs_last_error()); exit(1); }
-            t[r] = bench_now() - t0;
-            hs_scan_get_info(sc, &info);
-            if (r == 0) {
-                size_t n = hs_scan_num_points(sc);
-                double *xyz = malloc(sizeof(double) * 3 * (n ? n : 1)), *nrm = malloc(sizeof(double) * 3 * (n ? n : 1));
-                if (hs_scan_get_points(sc, xyz, 3 * n, nrm, 3 * n) != HS_OK) { fprintf(stderr, "%s\n", hs_last_error()); exit(1); }
-                hp = fnv(fnv(1469598103934665603ull, xyz, n * 3 * sizeof(double)), nrm, n * 3 * sizeof(double));
-                free(xyz);
-                free(nrm);
-            }
-            hs_scan_destroy(sc);
-        }
+        const double tm = load_median(json_path, &info, &hp);
         snprintf(what, sizeof what, "[cloud %d] hs_scan_load (JSON + PLY + preprocess)", fi);
-        bench_report(what, bench_median(t, g_reps), 1, "frames", 0, "-");
+        bench_report(what, tm, 1, "frames", 0, "-");
         printf("  [cloud %d] points out: %zu of %zu points, checksum %016llx\n", fi, info.num_points, info.num_raw_points,
                (unsigned long long)hp);
     }
-    free(t);
     rm_tree(dir);
 }
 
