@@ -6,8 +6,8 @@
 # Size: HS_EXP_SUBJECTS (10), HS_EXP_FRAMES (3), HS_EXP_POINTS (500),
 # HS_EXP_KS ("1 2 4 6 8 10": the error-vs-K sweep), HS_EXP_K (4: the K of
 # the frames and noise runs), HS_EXP_TEST_SUBJECTS (4: held-out subjects, from
-# 1000). Subjects and poses for testing are kept apart from those for learning. About 10 minutes on 2 cores
-# with the defaults (27 at the standard size; session 17, from no data); the standard problem is HS_EXP_SUBJECTS=20
+# 1000). Subjects and poses for testing are kept apart from those for learning. About 14 minutes on 2 cores
+# with the defaults (session 20, from no data; 31 at the standard size with its data synthesized); the standard problem is HS_EXP_SUBJECTS=20
 # HS_EXP_FRAMES=5 HS_EXP_POINTS=1000 HS_EXP_KS=6 HS_EXP_K=6.
 set -euo pipefail
 # The whole script is one block, read before it runs: bash reads a script as
