@@ -1990,9 +1990,10 @@ static void test_depth_bounds(void) {
 
 /* PLY outlier removal: a point needs 4 other points within 1 cm. Cluster A
  * (5 points on a 4 mm circle about a centre: each sees the other 4) is kept;
- * cluster B (4 such points: 3 neighbours each) and cluster C (5 points
- * 10.5 mm apart, beyond the radius) are dropped. A search that counts one
- * too few or too many, or misses a cell, fails. */
+ * cluster B (4 points on a 0.1 mm circle, so in one grid cell: 3 neighbours
+ * each) and cluster C (5 points 10.5 mm apart, beyond the radius) are
+ * dropped. A search that counts one too few or too many, or visits the
+ * point's own cell twice, fails. */
 static void test_cloud_outliers(void) {
     double xyz[3 * 14];
     size_t n = 0;
@@ -2002,7 +2003,8 @@ static void test_cloud_outliers(void) {
         for (int k = 0; k < counts[c]; k++) {
             const double pi = 3.14159265358979323846;
             /* C: a regular pentagon whose nearest vertices, 2 rad sin(pi / 5) apart, are 10.5 mm apart */
-            const double a = 2 * pi * k / counts[c], rad = c == 2 ? 0.0105 / (2 * sin(pi / 5)) : 0.004;
+            const double a = 2 * pi * k / counts[c],
+                         rad = c == 2 ? 0.0105 / (2 * sin(pi / 5)) : c == 1 ? 0.0001 : 0.004;
             xyz[3 * n] = centres[c][0] + rad * cos(a);
             xyz[3 * n + 1] = centres[c][1] + rad * sin(a);
             xyz[3 * n + 2] = centres[c][2];
