@@ -24,7 +24,6 @@
 #include "bench_truth.h"
 #include "evaluate.h"
 #include "learn.h"
-#include "linalg.h"
 #include "synth.h"
 
 #include <sys/resource.h>
@@ -496,11 +495,10 @@ static hs_model *population_model(const char *data, const hs_model *ref, const h
                                   int K) {
     const int nv = ref->nv;
     const size_t nv3 = 3 * (size_t)nv, D = nv3 + 3 * HS_NUM_JOINTS;
-    double *X = malloc(sizeof(double) * (size_t)P * D), *G = calloc((size_t)P * P, sizeof(double));
-    double *U = malloc(sizeof(double) * (size_t)P * P), *ev = malloc(sizeof(double) * (size_t)P);
-    double *B = calloc((size_t)K * D, sizeof(double)), *V = malloc(sizeof(double) * (size_t)K * nv3);
+    double *X = malloc(sizeof(double) * (size_t)P * D), *B = malloc(sizeof(double) * (size_t)K * D);
+    double *beta = malloc(sizeof(double) * (size_t)P * K), *V = malloc(sizeof(double) * (size_t)K * nv3);
     double *L = malloc(sizeof(double) * (size_t)K * 3 * HS_NUM_JOINTS), *sig = calloc((size_t)K, sizeof(double));
-    if (!X || !G || !U || !ev || !B || !V || !L || !sig || K > P) {
+    if (!X || !B || !beta || !V || !L || !sig || K > P) {
         fprintf(stderr, "population: out of memory, or K = %d > P = %d\n", K, P);
         exit(1);
     }
@@ -517,34 +515,23 @@ static hs_model *population_model(const char *data, const hs_model *ref, const h
         hs_dataset_destroy(ds);
         if ((p + 1) % 10 == 0) fprintf(stderr, "population: %d / %d shapes, %.0f s\n", p + 1, P, bench_now() - t0);
     }
-    double *mean = B;
-    for (int p = 0; p < P; p++)
-        for (size_t i = 0; i < D; i++) mean[i] += X[(size_t)p * D + i] / P;
-    for (int a = 0; a < P; a++)
-        for (int b = a; b < P; b++) {
-            double acc = 0;
-            for (size_t i = 0; i < D; i++) acc += (X[(size_t)a * D + i] - mean[i]) * (X[(size_t)b * D + i] - mean[i]);
-            G[a * P + b] = G[b * P + a] = acc;
-        }
-    if (hs__sym_eigen(P, G, ev, U) != HS_OK) {
+    if (hs__pca_basis(P, nv, X, K, B, beta, V, L) != HS_OK) {
         fprintf(stderr, "population: %s\n", hs_last_error());
         exit(1);
     }
+    /* the share of the shapes' variance the K-1 modes hold: mode k holds
+     * lambda_k = P |B_k|^2 (B_k = sqrt(lambda_k / P) e_k) */
     double total = 0, kept = 0;
-    for (int i = 0; i < P; i++) total += ev[i] > 0 ? ev[i] : 0;
-    for (int k = 1; k < K; k++) { /* mode = sigma e, e = Y^T u / sqrt(lam), sigma = sqrt(lam / P) */
-        const double lam = ev[k - 1], scale = 1 / sqrt((double)P);
-        kept += lam;
-        for (int p = 0; p < P; p++)
-            for (size_t i = 0; i < D; i++) B[(size_t)k * D + i] += scale * U[p * P + (k - 1)] * (X[(size_t)p * D + i] - mean[i]);
-        sig[k] = 1;
+    for (int p = 0; p < P; p++)
+        for (size_t i = 0; i < D; i++) total += (X[(size_t)p * D + i] - B[i]) * (X[(size_t)p * D + i] - B[i]);
+    for (int k = 1; k < K; k++) {
+        double q = 0; /* beta's spread over the subjects: 1, or 0 for a mode past the data's rank */
+        for (size_t i = 0; i < D; i++) kept += P * B[(size_t)k * D + i] * B[(size_t)k * D + i];
+        for (int p = 0; p < P; p++) q += beta[(size_t)p * K + k] * beta[(size_t)p * K + k] / P;
+        sig[k] = sqrt(q);
     }
     printf("population: PCA of %d subjects' own shapes in %.0f s; %d modes hold %.1f %% of their variance\n", P,
            bench_now() - t0, K - 1, total > 0 ? 100 * kept / total : 0);
-    for (int k = 0; k < K; k++) {
-        memcpy(V + (size_t)k * nv3, B + (size_t)k * D, sizeof(double) * nv3);
-        memcpy(L + (size_t)k * 3 * HS_NUM_JOINTS, B + (size_t)k * D + nv3, sizeof(double) * 3 * HS_NUM_JOINTS);
-    }
     hs__model_parts mp = {.nv = nv, .nf = ref->nf, .K = K, .ndof = ref->ndof, .faces = ref->faces,
                           .basis_v = V, .basis_l = L, .skin_j = ref->skin_j, .skin_w = ref->skin_w,
                           .dofs = ref->dofs, .beta_sigma = sig, .frames = ref->frames, .pose_n = ref->pose_n,
@@ -554,7 +541,7 @@ static hs_model *population_model(const char *data, const hs_model *ref, const h
         fprintf(stderr, "population model: %s\n", hs_last_error());
         exit(1);
     }
-    free(X); free(G); free(U); free(ev); free(B); free(V); free(L); free(sig);
+    free(X); free(B); free(beta); free(V); free(L); free(sig);
     return m;
 }
 

@@ -219,11 +219,9 @@ static double keypoint_weight_factor(hs__lp *lp) {
 #define HS__JOINT_SHAPE_WEIGHT 2.0
 #endif
 
-/* PCA of the subjects' shapes X (S x D, D = 3 nv + 75) into the model
- * layout: V (K x 3nv) and L (K x 75) from the PCA basis (K x D scratch),
- * and each subject's beta (S x K). */
-static hs_status pca_basis(int S, int nv, const double *X, int K, double *basis, double *beta, double *V,
-                           double *L) {
+/* (learn.h) */
+hs_status hs__pca_basis(int S, int nv, const double *X, int K, double *basis, double *beta, double *V,
+                        double *L) {
     const size_t nv3 = 3 * (size_t)nv, D = nv3 + 75;
     HS_TRY(pca(S, D, X, K, basis, beta));
     for (int k = 0; k < K; k++) {
@@ -339,7 +337,7 @@ static hs_status pca_form(int K, int nv, int S, double *V, double *L, double *be
             for (int q = 0; q < 75; q++) x[nv3 + q] += b * L[(size_t)k * 75 + q];
         }
     }
-    return pca_basis(S, nv, X, K, basis, beta, V, L);
+    return hs__pca_basis(S, nv, X, K, basis, beta, V, L);
 }
 
 /* Build the output model from a problem's unknowns. */
@@ -554,7 +552,7 @@ hs_status hs__learn_frames(const hs_model *tmpl, const hs__frames *d, const hs_l
     Vb = hs__alloc((size_t)K * 3 * nv, sizeof(double), "vertex basis");
     Lb = hs__alloc((size_t)K * 75, sizeof(double), "joint basis");
     if (!basis || !beta || !Vb || !Lb) { st = HS_ERR_NO_MEMORY; goto done; }
-    if ((st = pca_basis(S, nv, X, K, basis, beta, Vb, Lb)) != HS_OK) goto done;
+    if ((st = hs__pca_basis(S, nv, X, K, basis, beta, Vb, Lb)) != HS_OK) goto done;
     run->stage_index++;
     /* 3b. re-pose, complete, PCA again (see repose_frames) */
     for (int pass = 0; pass < HS__LEARN_REPOSE_PASSES; pass++)
@@ -563,7 +561,7 @@ hs_status hs__learn_frames(const hs_model *tmpl, const hs__frames *d, const hs_l
         if ((st = complete_subjects(tmpl, surf, &t, d, &o, scale, theta, face, ab, X, 0, w_kp, o.robust_scale, run,
                                     NULL)) != HS_OK)
             goto done;
-        if ((st = pca_basis(S, nv, X, K, basis, beta, Vb, Lb)) != HS_OK) goto done;
+        if ((st = hs__pca_basis(S, nv, X, K, basis, beta, Vb, Lb)) != HS_OK) goto done;
         run->stage_index++;
     }
     if (rep) {

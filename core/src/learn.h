@@ -54,6 +54,13 @@ typedef struct hs__fit_result {
 hs_status hs__fit_restart_stuck_frames(hs__lp *lp, const hs__frames *d, hs__run *run, int rounds, int iterations,
                                        const char *name, int8_t *restarted);
 
+/* PCA of the subjects' shapes X (S x D, D = 3 nv + 75; a row per subject)
+ * into the model layout: the mean and K-1 modes scaled to one standard
+ * deviation over the subjects, as V (K x 3nv) and L (K x 75), with basis
+ * (K x D) as scratch, and each subject's beta (S x K: beta_s1 = 1, unit
+ * variance per mode). Modes past the data's rank stay zero. */
+hs_status hs__pca_basis(int S, int nv, const double *X, int K, double *basis, double *beta, double *V, double *L);
+
 /* Fit a model (bases fixed) to frames: beta per subject, theta per frame.
  * shape_prior multiplies the weight of the beta prior (1: the default). */
 hs_status hs__fit_frames(const hs_model *model, const hs__frames *d, hs__run *run, int iterations,

@@ -873,21 +873,6 @@ static int counts_error(const char *name, const pp_counts *c, const hs__pp_param
     return 0;
 }
 
-/* Where the subsampler looks for each candidate pixel (the pixels of seg in
- * row-major order, as the candidates are listed): back-projected at the
- * median raw depth of its 8-neighbours that are candidates too (seg, the
- * search box at U0, V0 with row stride SW; the candidates lie in [u0, u1] x
- * [v0, v1]); the mean of the two middle
- * values for an even count; its own depth without such neighbours. Why: a
- * choice made on the pixel's own depth selects its noise. One point per
- * occupied voxel cell then over-represents the pixels the noise moved out
- * of the surface's cells, most where that side is empty space: behind the
- * silhouettes, into the fingers. The chosen points' own depths are what
- * the scan keeps. On 24 synthetic frames, depth error of the kept points
- * against the clean render (mm, front-facing sd / 60-70 degrees mean):
- * every pixel 1.31 / +0.01, chosen by their own depth 1.97 / +0.21, by
- * their neighbours' 1.34 / -0.03 (docs/learning.md, "Subsampling noisy
- * scans"). */
 /* Order a and b (a <= b) without a branch: the compare-exchange of a
  * sorting network, which compilers turn into conditional moves. */
 #define PP_CSWAP(a, b)                          \
@@ -916,6 +901,21 @@ static unsigned median8_x2(unsigned a0, unsigned a1, unsigned a2, unsigned a3, u
 }
 #undef PP_CSWAP
 
+/* Where the subsampler looks for each candidate pixel (the pixels of seg in
+ * row-major order, as the candidates are listed): back-projected at the
+ * median raw depth of its 8-neighbours that are candidates too (seg, the
+ * search box at U0, V0 with row stride SW; the candidates lie in [u0, u1] x
+ * [v0, v1]); the mean of the two middle
+ * values for an even count; its own depth without such neighbours. Why: a
+ * choice made on the pixel's own depth selects its noise. One point per
+ * occupied voxel cell then over-represents the pixels the noise moved out
+ * of the surface's cells, most where that side is empty space: behind the
+ * silhouettes, into the fingers. The chosen points' own depths are what
+ * the scan keeps. On 24 synthetic frames, depth error of the kept points
+ * against the clean render (mm, front-facing sd / 60-70 degrees mean):
+ * every pixel 1.31 / +0.01, chosen by their own depth 1.97 / +0.21, by
+ * their neighbours' 1.34 / -0.03 (docs/learning.md, "Subsampling noisy
+ * scans"). */
 static void neighbour_positions(const uint16_t *D, int w, double scale, const double *ax, const double *ay,
                                 const uint8_t *seg, int U0, int V0, size_t SW, int u0, int u1, int v0, int v1,
                                 double *cs) {
@@ -1270,58 +1270,42 @@ static int pgrid_cell(pgrid *g, int64_t cx, int64_t cy, int64_t cz, size_t *b, s
 }
 
 /* Points within r of P (cells are r / sqrt(3) wide, so 2 rings). Calls
- * visit for each (other) point; stops early when visit returns non-zero. */
+ * visit for each (other) point; stops early when visit returns non-zero.
+ * own_first: P's own cell first, then the others. A search that stops
+ * early (count_visit) then mostly stops there at a scanner's density; from
+ * the far corner of the 5 x 5 x 5 cells it had visited a third of them
+ * first (the outlier pass was two thirds of a 20000-point cloud's load).
+ * Otherwise the cells in order, which fixes which 256 points the normals'
+ * PCA takes (pca_visit). */
 typedef int (*visit_fn)(void *ctx, const double *q);
-static void pgrid_near(pgrid *g, const double *P, const double *pts, double r, size_t self, visit_fn fn,
-                       void *ctx) {
+static void pgrid_near(pgrid *g, const double *P, const double *pts, double r, size_t self, int own_first,
+                       visit_fn fn, void *ctx) {
     uint32_t c[3];
     voxel_key(P, g->mn, g->inv, c);
     double r2 = r * r;
-    for (int dz = -2; dz <= 2; dz++)
-        for (int dy = -2; dy <= 2; dy++)
-            for (int dx = -2; dx <= 2; dx++) {
-                size_t b, e;
-                if (!pgrid_cell(g, (int64_t)c[0] + dx, (int64_t)c[1] + dy, (int64_t)c[2] + dz, &b, &e))
-                    continue;
-                for (size_t k = b; k < e; k++) {
-                    size_t j = g->idx[k];
-                    if (j == self) continue;
-                    const double *q = &pts[3 * j];
-                    double e0 = q[0] - P[0], e1 = q[1] - P[1], e2 = q[2] - P[2];
-                    if (e0 * e0 + e1 * e1 + e2 * e2 <= r2 && fn(ctx, q)) return;
-                }
-            }
-}
-
-/* Whether at least `need` other points lie within r of P (g as for
- * pgrid_near). The point's own cell is searched first: at a scanner's
- * density it holds the neighbours, and the search stops there, where
- * pgrid_near's order (from the far corner of the 5 x 5 x 5 cells) visited a
- * third of them first (the outlier pass was two thirds of a 20000-point
- * cloud's load). */
-static int pgrid_has_near(pgrid *g, const double *P, const double *pts, double r, size_t self, int need) {
-    uint32_t c[3];
-    voxel_key(P, g->mn, g->inv, c);
-    const double r2 = r * r;
-    int n = 0;
-    for (int pass = 0; pass < 2; pass++)
+    for (int pass = own_first ? 0 : 1; pass < 2; pass++) /* 0: the own cell alone; 1: the cells (others) */
         for (int dz = -2; dz <= 2; dz++)
             for (int dy = -2; dy <= 2; dy++)
                 for (int dx = -2; dx <= 2; dx++) {
-                    const int centre = !dx && !dy && !dz;
-                    if (pass == 0 ? !centre : centre) continue;
+                    const int own = !dx && !dy && !dz;
+                    if (pass == 0 ? !own : own && own_first) continue;
                     size_t b, e;
                     if (!pgrid_cell(g, (int64_t)c[0] + dx, (int64_t)c[1] + dy, (int64_t)c[2] + dz, &b, &e))
                         continue;
                     for (size_t k = b; k < e; k++) {
-                        const size_t j = g->idx[k];
+                        size_t j = g->idx[k];
                         if (j == self) continue;
                         const double *q = &pts[3 * j];
-                        const double e0 = q[0] - P[0], e1 = q[1] - P[1], e2 = q[2] - P[2];
-                        if (e0 * e0 + e1 * e1 + e2 * e2 <= r2 && ++n >= need) return 1;
+                        double e0 = q[0] - P[0], e1 = q[1] - P[1], e2 = q[2] - P[2];
+                        if (e0 * e0 + e1 * e1 + e2 * e2 <= r2 && fn(ctx, q)) return;
                     }
                 }
-    return 0;
+}
+
+typedef struct { int n; } count_ctx;
+static int count_visit(void *ctx, const double *q) {
+    (void)q;
+    return ++((count_ctx *)ctx)->n >= MIN_NEIGHBOURS;
 }
 typedef struct { pca_acc acc; const double *P; } pca_ctx;
 static int pca_visit(void *ctx, const double *q) {
@@ -1348,7 +1332,8 @@ static int pca_visit(void *ctx, const double *q) {
  * the 9 rows around a point, its run's ends only move forward as the
  * points are visited in that order, so they are two cursors each. A hashed
  * grid's look-ups of every cell near each point cost 60-75 ms per 20000
- * points; this ~3 (bench_scan --only cloud). */
+ * points; this ~7, the ~240 candidates each point checks (bench_scan
+ * --only cloud). */
 #ifndef CLOUD_NEAR
 #define CLOUD_NEAR 0.003
 #endif
@@ -1383,11 +1368,15 @@ static hs_status cloud_neighbour_positions(const double *P, size_t n, double *cs
     double mn[3], mx[3];
     bbox(P, n, mn, mx);
     const double inv = 1.0 / CLOUD_NEAR;
-    for (int k = 0; k < 3; k++)
-        if (!((mx[k] - mn[k]) * inv < CLOUD_AXIS_MAX) || n > UINT32_MAX) { /* kilometres of cloud: choose as given */
-            memcpy(cs, P, n * 3 * sizeof(double));
-            return HS_OK;
-        }
+    int fits = n <= UINT32_MAX; /* the sort's values */
+    for (int k = 0; k < 3; k++) fits &= (mx[k] - mn[k]) * inv < CLOUD_AXIS_MAX;
+    /* The options bound a cloud to 2 km across (depth_max <= 100 m, |x|, |y|
+     * <= 10 depth_max: ~670000 cells); should that change, a wider cloud is
+     * chosen by its positions as given rather than overflow the keys. */
+    if (!fits) {
+        memcpy(cs, P, n * 3 * sizeof(double));
+        return HS_OK;
+    }
     uint64_t *K = hs__alloc(n, sizeof(uint64_t), "subsample");
     uint32_t *I = hs__alloc(n, sizeof(uint32_t), "subsample");
     double *Q = hs__alloc(n, 3 * sizeof(double), "subsample");
@@ -1503,7 +1492,11 @@ hs_status hs__preprocess_cloud(const hs__cloud *in, const double *kp, const int3
     if (!p->keep_all) {
         uint8_t *ok = hs__alloc(n, 1, "outliers");
         if (!ok) { st = HS_ERR_NO_MEMORY; goto out; }
-        for (size_t i = 0; i < n; i++) ok[i] = (uint8_t)pgrid_has_near(&g, &P[3 * i], P, PLY_RADIUS, i, MIN_NEIGHBOURS);
+        for (size_t i = 0; i < n; i++) {
+            count_ctx cc = {0};
+            pgrid_near(&g, &P[3 * i], P, PLY_RADIUS, i, 1, count_visit, &cc);
+            ok[i] = cc.n >= MIN_NEIGHBOURS;
+        }
         for (size_t i = 0; i < n; i++)
             if (ok[i]) {
                 if (nk != i) { memmove(&P[3 * nk], &P[3 * i], 3 * sizeof(double)); orig[nk] = orig[i]; }
@@ -1554,7 +1547,7 @@ hs_status hs__preprocess_cloud(const hs__cloud *in, const double *kp, const int3
         pc.P = x;
         double zero[3] = {0, 0, 0};
         pca_add(&pc.acc, zero);
-        pgrid_near(&g, x, P, PLY_RADIUS, sel[k], pca_visit, &pc);
+        pgrid_near(&g, x, P, PLY_RADIUS, sel[k], 0, pca_visit, &pc);
         pca_normal(&pc.acc, x, nv);
     }
 out:

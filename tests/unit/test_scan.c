@@ -2080,6 +2080,39 @@ static void test_cloud_subsample_less_biased(void) {
     free(xyz);
 }
 
+/* The widest cloud the options allow: depth_max at its limit (100 m), two
+ * patches at the lateral limit (|x| <= 10 depth_max), 2 km apart. The
+ * neighbour rule's sort keys then hold ~670000 cells per axis of their
+ * 2^20, and its sweep must still find each patch's neighbours: both
+ * patches keep points, and the status is clear. */
+static void test_cloud_widest(void) {
+    enum { NPT = 600 };
+    double *xyz = malloc(sizeof(double) * 3 * NPT);
+    g_rs = 4242;
+    for (int i = 0; i < NPT; i++) {
+        xyz[3 * i] = (i < NPT / 2 ? -999.9 : 999.9) + 0.02 * urand();
+        xyz[3 * i + 1] = 0.02 * urand();
+        xyz[3 * i + 2] = 50.0 + 0.001 * urand();
+    }
+    hs__cloud in = {NPT, xyz, NULL}, out;
+    hs_scan_options o;
+    memset(&o, 0, sizeof o);
+    o.size = sizeof o;
+    o.max_points = 100;
+    o.depth_max = 100;
+    hs__pp_params pp;
+    CHECK_OK(hs__pp_params_from_options(&o, &pp));
+    CHECK_OK(hs__preprocess_cloud(&in, NULL, NULL, &pp, "wide.ply", &out));
+    int left = 0, right = 0;
+    for (size_t i = 0; i < out.n; i++) {
+        left += out.xyz[3 * i] < 0;
+        right += out.xyz[3 * i] > 0;
+    }
+    CHECKF(out.n == 100 && left > 0 && right > 0, "%zu points (%d left, %d right)", out.n, left, right);
+    hs__cloud_free(&out);
+    free(xyz);
+}
+
 int main(void) {
     snprintf(g_dir, sizeof g_dir, "/tmp/hs_test_scan_XXXXXX");
     if (!mkdtemp(g_dir)) { perror("mkdtemp"); return 2; }
@@ -2099,6 +2132,7 @@ int main(void) {
     RUN(test_threaded_decode);
     RUN(test_cloud_outliers);
     RUN(test_cloud_subsample_less_biased);
+    RUN(test_cloud_widest);
     RUN(test_ply_ascii_round_trip);
     RUN(test_ply_binary_round_trip);
     RUN(test_ply_malformed);
