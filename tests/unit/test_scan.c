@@ -2020,64 +2020,76 @@ static void test_cloud_outliers(void) {
     hs__cloud_free(&out);
 }
 
+/* The kept points' mean radial offset (mm) from a sphere of radius R about c. */
+static double sphere_offset(const double *xyz, const size_t *sel, size_t n, const double *c, double R) {
+    double sum = 0;
+    for (size_t i = 0; i < n; i++) {
+        const double *x = &xyz[3 * (sel ? sel[i] : i)];
+        sum += sqrt(pow(x[0] - c[0], 2) + pow(x[1] - c[1], 2) + pow(x[2] - c[2], 2)) - R;
+    }
+    return n ? 1e3 * sum / (double)n : 0;
+}
+
 /* PLY subsampling chooses by the neighbours' positions: a finger-sized
  * sphere (8 mm) sampled with 1 mm of radial noise, 6000 points down to
- * 400. Chosen by their own positions (hs__pp_subsample on the points as
- * given), one point per voxel cell prefers the points the noise moved
- * outwards, where there is more room: the kept points lie +0.45 mm out on
- * average. Chosen at the mean of their neighbours within 3 mm, +0.32: a 3
- * mm ball around a point moved outwards still holds more of the neighbours
- * moved outwards, so the rule takes out only part of the bias (image
- * frames' pixel neighbours do not depend on the noise, docs/learning.md). */
+ * 400, 16 draws. Chosen by their own positions (hs__pp_subsample on the
+ * points as given), one point per voxel cell prefers the points the noise
+ * moved outwards, where there is more room: the kept points lie +0.42 mm
+ * out on average; chosen by their true positions, -0.02. At the mean of
+ * their neighbours within 3 mm, +0.25: a 3 mm ball around a point moved
+ * outwards still holds more of the neighbours moved outwards, so the rule
+ * takes out only part of the bias. (A probe that chose by the mean height
+ * of the neighbours in a slab along each point's normal, 4-5 mm deep, got
+ * +0.09 / -0.01 here but no better fits of hands: docs/learning.md.) */
 static void test_cloud_subsample_less_biased(void) {
-    enum { NPT = 6000 };
+    enum { NPT = 6000, DRAWS = 16 };
     const double R = 0.008, c[3] = {0.0, 0.0, 0.5};
-    double *xyz = malloc(sizeof(double) * 3 * NPT);
-    g_rs = 777;
-    for (int i = 0; i < NPT; i++) {
-        double d[3], l;
-        do { /* a uniform direction */
-            for (int k = 0; k < 3; k++) d[k] = 2 * urand() - 1;
-            l = sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
-        } while (l > 1 || l < 1e-3);
-        /* radial noise, sd 1 mm (sum of 12 uniforms) */
-        double e = -6;
-        for (int k = 0; k < 12; k++) e += urand();
-        const double r = R + 0.001 * e;
-        for (int k = 0; k < 3; k++) xyz[3 * i + k] = c[k] + r * d[k] / l;
+    double *xyz = malloc(sizeof(double) * 3 * NPT), *truth = malloc(sizeof(double) * 3 * NPT);
+    double all = 0, kept = 0, own = 0, by_truth = 0;
+    for (int draw = 0; draw < DRAWS; draw++) {
+        g_rs = 777 + 31 * (uint64_t)draw;
+        for (int i = 0; i < NPT; i++) {
+            double d[3], l;
+            do { /* a uniform direction */
+                for (int k = 0; k < 3; k++) d[k] = 2 * urand() - 1;
+                l = sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+            } while (l > 1 || l < 1e-3);
+            /* radial noise, sd 1 mm (sum of 12 uniforms) */
+            double e = -6;
+            for (int k = 0; k < 12; k++) e += urand();
+            for (int k = 0; k < 3; k++) {
+                xyz[3 * i + k] = c[k] + (R + 0.001 * e) * d[k] / l;
+                truth[3 * i + k] = c[k] + R * d[k] / l;
+            }
+        }
+        hs__cloud in = {NPT, xyz, NULL}, out;
+        hs_scan_options o;
+        memset(&o, 0, sizeof o);
+        o.size = sizeof o;
+        o.max_points = 400;
+        hs__pp_params pp;
+        CHECK_OK(hs__pp_params_from_options(&o, &pp));
+        CHECK_OK(hs__preprocess_cloud(&in, NULL, NULL, &pp, "sphere.ply", &out));
+        CHECK(out.n == 400);
+        all += sphere_offset(xyz, NULL, NPT, c, R) / DRAWS;
+        kept += sphere_offset(out.xyz, NULL, out.n, c, R) / DRAWS;
+        hs__cloud_free(&out);
+        /* the same cloud chosen by its own positions, and by the true ones */
+        size_t sel[400], ns = 0;
+        CHECK_OK(hs__pp_subsample(xyz, NPT, 400, sel, &ns));
+        CHECK(ns == 400);
+        own += sphere_offset(xyz, sel, ns, c, R) / DRAWS;
+        CHECK_OK(hs__pp_subsample(truth, NPT, 400, sel, &ns));
+        by_truth += sphere_offset(xyz, sel, ns, c, R) / DRAWS;
     }
-    hs__cloud in = {NPT, xyz, NULL}, out;
-    hs_scan_options o;
-    memset(&o, 0, sizeof o);
-    o.size = sizeof o;
-    o.max_points = 400;
-    hs__pp_params pp;
-    CHECK_OK(hs__pp_params_from_options(&o, &pp));
-    CHECK_OK(hs__preprocess_cloud(&in, NULL, NULL, &pp, "sphere.ply", &out));
-    double all = 0, kept = 0;
-    for (int i = 0; i < NPT; i++)
-        all += sqrt(pow(xyz[3 * i] - c[0], 2) + pow(xyz[3 * i + 1] - c[1], 2) + pow(xyz[3 * i + 2] - c[2], 2)) - R;
-    for (size_t i = 0; i < out.n; i++)
-        kept += sqrt(pow(out.xyz[3 * i] - c[0], 2) + pow(out.xyz[3 * i + 1] - c[1], 2) +
-                     pow(out.xyz[3 * i + 2] - c[2], 2)) - R;
-    all /= NPT;
-    kept /= out.n ? (double)out.n : 1;
-    /* the same cloud chosen by its own positions */
-    size_t sel[400], ns = 0;
-    double own = 0;
-    CHECK_OK(hs__pp_subsample(xyz, NPT, 400, sel, &ns));
-    for (size_t i = 0; i < ns; i++)
-        own += sqrt(pow(xyz[3 * sel[i]] - c[0], 2) + pow(xyz[3 * sel[i] + 1] - c[1], 2) +
-                    pow(xyz[3 * sel[i] + 2] - c[2], 2)) - R;
-    own /= ns ? (double)ns : 1;
-    printf("  sphere: radial offset of all points %+.3f mm; of the %zu kept %+.3f mm, chosen by their own positions %+.3f\n",
-           1e3 * all, out.n, 1e3 * kept, 1e3 * own);
-    CHECK(out.n == 400 && ns == 400);
-    CHECKF(fabs(all) < 0.0001, "the sample itself is %+.3f mm off the sphere", 1e3 * all);
-    CHECKF(kept - all < 0.8 * (own - all), "kept points %+.3f mm off the sphere, by their own positions %+.3f: the "
-           "neighbours' positions take out less than a fifth of the bias", 1e3 * kept, 1e3 * own);
-    hs__cloud_free(&out);
+    printf("  sphere, %d draws: radial offset of all points %+.3f mm; of the 400 kept %+.3f mm, chosen by their "
+           "own positions %+.3f, by their true ones %+.3f\n", DRAWS, all, kept, own, by_truth);
+    CHECKF(fabs(all) < 0.05, "the sample itself is %+.3f mm off the sphere", all);
+    CHECKF(kept - by_truth < 0.8 * (own - by_truth),
+           "kept points %+.3f mm off the sphere, by their own positions %+.3f, by their true ones %+.3f: the "
+           "neighbours' positions take out less than a fifth of the bias", kept, own, by_truth);
     free(xyz);
+    free(truth);
 }
 
 /* The widest cloud the options allow: depth_max at its limit (100 m), two
