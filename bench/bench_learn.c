@@ -8,12 +8,15 @@
  *                     [--test-subjects 5] [--test-frames 2] [--rounds R] [--iterations I]
  *                     [--clean] [--full] [--no-forearm] [--learn-weights] [--smoothness X] [--shape-prior X]
  *                     [--robust-scale M] [--skin-smoothing P] [--model-skin-smoothing P]
- *                     [--models MDIR] [--test-first 1000] [--oracle | --oracle-span] [--oracle-ref pca|joint]
+ *                     [--models MDIR] [--train-first 0] [--test-first 1000] [--oracle | --oracle-span] [--oracle-ref pca|joint]
  *                     [--view-spread DEG] [--factored-shapes DETAIL] [--oracle-population P]
  * Data is synthesized into DIR/train_* and DIR/test_* if not there yet.
  * --models MDIR: each learned model is saved as MDIR/<method>_k<K>.hsm, and
  * one already there is loaded instead of learned (to evaluate fitting
  * changes on the same models; no learning time is reported for it).
+ * --train-first: index of the first training subject (0), for another
+ * training set of the same population (e.g. 100, 200: below the test
+ * subjects' 1000); give each its own --models MDIR.
  * --test-first: index of the first held-out subject (1000; the fits' weights
  * were chosen on subjects from 3000, a validation set).
  * --oracle: what bounds the comparison (see oracle() and testset_models()).
@@ -547,7 +550,7 @@ static hs_model *population_model(const char *data, const hs_model *ref, const h
 
 int main(int argc, char **argv) {
     const char *data = "/tmp/hs_bench_data", *method = "all", *models_dir = NULL;
-    int S = 20, F = 5, N = 1000, K = 6, TS = 5, TF = 2, TFIRST = 1000, rounds = 0, iters = 0, clean = 0, full = 0, nofa = 0, learnw = 0;
+    int S = 20, F = 5, N = 1000, K = 6, TS = 5, TF = 2, TFIRST = 1000, TRFIRST = 0, rounds = 0, iters = 0, clean = 0, full = 0, nofa = 0, learnw = 0;
     double smooth = 0, robust = 0;
     int oracle_mode = 0, population = 0;
     const char *oracle_ref = "pca";
@@ -560,6 +563,7 @@ int main(int argc, char **argv) {
         else if (!strcmp(argv[i], "--method") && i + 1 < argc) method = argv[++i];
         else if (!strcmp(argv[i], "--test-subjects") && i + 1 < argc) TS = atoi(argv[++i]);
         else if (!strcmp(argv[i], "--test-first") && i + 1 < argc) TFIRST = atoi(argv[++i]);
+        else if (!strcmp(argv[i], "--train-first") && i + 1 < argc) TRFIRST = atoi(argv[++i]);
         else if (!strcmp(argv[i], "--test-frames") && i + 1 < argc) TF = atoi(argv[++i]);
         else if (!strcmp(argv[i], "--rounds") && i + 1 < argc) rounds = atoi(argv[++i]);
         else if (!strcmp(argv[i], "--iterations") && i + 1 < argc) iters = atoi(argv[++i]);
@@ -587,6 +591,11 @@ int main(int argc, char **argv) {
         else if (!strcmp(argv[i], "--oracle-population") && i + 1 < argc) population = atoi(argv[++i]);
         else { fprintf(stderr, "unknown argument %s\n", argv[i]); return 2; }
     }
+    if (TRFIRST < 0 || (TRFIRST < TFIRST + TS && TFIRST < TRFIRST + S)) {
+        fprintf(stderr, "--train-first %d: training subjects %d-%d overlap the held-out %d-%d\n", TRFIRST, TRFIRST,
+                TRFIRST + S - 1, TFIRST, TFIRST + TS - 1);
+        return 2;
+    }
     bench_print_machine("bench_learn");
     mkdir(data, 0755);
     char train[1024], test[1024];
@@ -602,13 +611,15 @@ int main(int argc, char **argv) {
     }
     char vs_tag[32] = "";
     if (g_view_spread > 0 && g_view_spread < 360) snprintf(vs_tag, sizeof vs_tag, "_vs%g", g_view_spread);
-    snprintf(train, sizeof train, "%s/train_s%d_f%d%s%s%s%s", data, S, F, clean ? "_clean" : "", full ? "_full" : "", tag,
-             vs_tag);
+    char train_tag[32] = "";
+    if (TRFIRST != 0) snprintf(train_tag, sizeof train_tag, "_from%d", TRFIRST); /* another training set */
+    snprintf(train, sizeof train, "%s/train_s%d_f%d%s%s%s%s%s", data, S, F, clean ? "_clean" : "", full ? "_full" : "",
+             tag, vs_tag, train_tag);
     char first_tag[32] = "";
     if (TFIRST != 1000) snprintf(first_tag, sizeof first_tag, "_from%d", TFIRST); /* e.g. a validation set */
     snprintf(test, sizeof test, "%s/test_s%d_f%d%s%s%s%s", data, TS, TF, clean ? "_clean" : "", full ? "_full" : "", tag,
              first_tag);
-    synth(train, S, F, 0, clean, full, nofa, g_view_spread);
+    synth(train, S, F, TRFIRST, clean, full, nofa, g_view_spread);
     synth(test, TS, TF, TFIRST, clean, full, nofa, 0);
     hs_dataset *dtr = NULL, *dte = NULL;
     if (hs_dataset_open(train, &dtr) != HS_OK || hs_dataset_open(test, &dte) != HS_OK) {
