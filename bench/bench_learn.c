@@ -403,11 +403,12 @@ static void testset_models(const hs__frames *set, int K, const hs_model *tmpl, c
 }
 
 /* Test subject `index`'s 6 clean, complete frames (synthesized into
- * data/oracle_subject<index>_f6 once), opened and loaded at 2000 points
- * per frame with `model`'s rest pose; exits on failure. */
-static void oracle_subject(const char *data, int index, const hs_model *model, hs_dataset **ds, hs__frames *d) {
-    char dir[1024];
-    snprintf(dir, sizeof dir, "%s/oracle_subject%d_f6%s", data, index, g_pop_tag);
+ * data/oracle_subject<index>_f6 once, that folder's name into dir), opened
+ * and loaded at 2000 points per frame with `model`'s rest pose; exits on
+ * failure. */
+static void oracle_subject(const char *data, int index, const hs_model *model, char *dir, size_t dir_size,
+                           hs_dataset **ds, hs__frames *d) {
+    snprintf(dir, dir_size, "%s/oracle_subject%d_f6%s", data, index, g_pop_tag);
     synth(dir, 1, 6, index, 1, 1, 0, 0);
     *ds = NULL;
     if (hs_dataset_open(dir, ds) != HS_OK || hs__frames_load_dataset(*ds, model, 2000, NULL, NULL, bench_now(), d) != HS_OK) {
@@ -438,12 +439,11 @@ static void oracle(const char *data, const hs_model *ref, const hs_model *tmpl, 
     }
     for (int s = 0; s < subjects; s++) {
         char dir[1024];
-        snprintf(dir, sizeof dir, "%s/oracle_subject%d_f6%s", data, first + s, g_pop_tag);
         hs_dataset *ds = NULL;
         hs__frames d;
         hs__fit_result res = {0};
         hs__run run = {NULL, NULL, bench_now(), 0, 1, 1, 0, 0, 0};
-        oracle_subject(data, first + s, ref, &ds, &d);
+        oracle_subject(data, first + s, ref, dir, sizeof dir, &ds, &d);
         if (hs__fit_frames(ref, &d, &run, HS__FIT_ITERATIONS, 1.0, &res) != HS_OK) {
             fprintf(stderr, "oracle %s: %s\n", dir, hs_last_error());
             exit(1);
@@ -509,7 +509,8 @@ static hs_model *population_model(const char *data, const hs_model *ref, const h
     for (int p = 0; p < P; p++) {
         hs_dataset *ds = NULL;
         hs__frames d;
-        oracle_subject(data, first + p, tmpl, &ds, &d);
+        char dir[1024];
+        oracle_subject(data, first + p, tmpl, dir, sizeof dir, &ds, &d);
         hs_model *own = learn_default(tmpl, &d, HS_LEARN_PCA, 1, "population");
         memcpy(X + (size_t)p * D, own->basis_v, sizeof(double) * nv3);
         memcpy(X + (size_t)p * D + nv3, own->basis_l, sizeof(double) * 3 * HS_NUM_JOINTS);

@@ -62,7 +62,8 @@ hs_status hs__fit_restart_stuck_frames(hs__lp *lp, const hs__frames *d, hs__run 
 hs_status hs__pca_basis(int S, int nv, const double *X, int K, double *basis, double *beta, double *V, double *L);
 
 /* Fit a model (bases fixed) to frames: beta per subject, theta per frame.
- * shape_prior multiplies the weight of the beta prior (1: the default). */
+ * shape_prior multiplies the weight of the beta prior (fits: HS__FIT_SHAPE_PRIOR;
+ * learning's re-posing: 1). */
 hs_status hs__fit_frames(const hs_model *model, const hs__frames *d, hs__run *run, int iterations,
                          double shape_prior, hs__fit_result *res);
 void hs__fit_result_free(hs__fit_result *r);

@@ -1278,28 +1278,34 @@ static int pgrid_cell(pgrid *g, int64_t cx, int64_t cy, int64_t cz, size_t *b, s
  * Otherwise the cells in order, which fixes which 256 points the normals'
  * PCA takes (pca_visit). */
 typedef int (*visit_fn)(void *ctx, const double *q);
+/* The points of cell (cx, cy, cz) within r2 (squared) of P, self aside, to
+ * fn; non-zero when fn asked to stop. */
+static int pgrid_visit_cell(pgrid *g, int64_t cx, int64_t cy, int64_t cz, const double *P, const double *pts,
+                            double r2, size_t self, visit_fn fn, void *ctx) {
+    size_t b, e;
+    if (!pgrid_cell(g, cx, cy, cz, &b, &e)) return 0;
+    for (size_t k = b; k < e; k++) {
+        size_t j = g->idx[k];
+        if (j == self) continue;
+        const double *q = &pts[3 * j];
+        double e0 = q[0] - P[0], e1 = q[1] - P[1], e2 = q[2] - P[2];
+        if (e0 * e0 + e1 * e1 + e2 * e2 <= r2 && fn(ctx, q)) return 1;
+    }
+    return 0;
+}
 static void pgrid_near(pgrid *g, const double *P, const double *pts, double r, size_t self, int own_first,
                        visit_fn fn, void *ctx) {
     uint32_t c[3];
     voxel_key(P, g->mn, g->inv, c);
+    const int64_t x = c[0], y = c[1], z = c[2];
     double r2 = r * r;
-    for (int pass = own_first ? 0 : 1; pass < 2; pass++) /* 0: the own cell alone; 1: the cells (others) */
-        for (int dz = -2; dz <= 2; dz++)
-            for (int dy = -2; dy <= 2; dy++)
-                for (int dx = -2; dx <= 2; dx++) {
-                    const int own = !dx && !dy && !dz;
-                    if (pass == 0 ? !own : own && own_first) continue;
-                    size_t b, e;
-                    if (!pgrid_cell(g, (int64_t)c[0] + dx, (int64_t)c[1] + dy, (int64_t)c[2] + dz, &b, &e))
-                        continue;
-                    for (size_t k = b; k < e; k++) {
-                        size_t j = g->idx[k];
-                        if (j == self) continue;
-                        const double *q = &pts[3 * j];
-                        double e0 = q[0] - P[0], e1 = q[1] - P[1], e2 = q[2] - P[2];
-                        if (e0 * e0 + e1 * e1 + e2 * e2 <= r2 && fn(ctx, q)) return;
-                    }
-                }
+    if (own_first && pgrid_visit_cell(g, x, y, z, P, pts, r2, self, fn, ctx)) return;
+    for (int dz = -2; dz <= 2; dz++)
+        for (int dy = -2; dy <= 2; dy++)
+            for (int dx = -2; dx <= 2; dx++) {
+                if (own_first && !dx && !dy && !dz) continue; /* visited first */
+                if (pgrid_visit_cell(g, x + dx, y + dy, z + dz, P, pts, r2, self, fn, ctx)) return;
+            }
 }
 
 typedef struct { int n; } count_ctx;
