@@ -108,6 +108,7 @@ static hs_status subject_frames(const hs__frames *all, int s, const double *thet
     v->d.mirrored = all->mirrored ? all->mirrored + f0 : NULL; /* borrowed */
     v->d.kp = all->kp ? all->kp + (size_t)f0 * 3 * HS_NUM_JOINTS : NULL;
     v->d.kp_present = all->kp_present ? all->kp_present + (size_t)f0 * HS_NUM_JOINTS : NULL;
+    v->d.one_view = all->one_view ? all->one_view + f0 : NULL;
     return HS_OK;
 }
 

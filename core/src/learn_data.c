@@ -13,7 +13,7 @@
 
 void hs__frames_free(hs__frames *d) {
     free(d->frame_subject); free(d->x); free(d->frame); free(d->theta0); free(d->frame_first); free(d->mirrored);
-    free(d->kp); free(d->kp_present);
+    free(d->kp); free(d->kp_present); free(d->one_view);
     memset(d, 0, sizeof *d);
 }
 
@@ -40,6 +40,7 @@ static hs_status add_scan(hs__frames *d, const hs_model *tmpl, const hs_scan *sc
     hs_scan_info info;
     HS_TRY(hs_scan_get_info(scan, &info));
     d->mirrored[f] = (int8_t)(info.is_left != 0);
+    d->one_view[f] = (int8_t)(info.from_points == 0);
     /* the keypoints are kept: a fit also weighs them (weakly) against the
      * surface, which is all that places a finger neither view sees */
     double kp[3 * HS_NUM_JOINTS];
@@ -72,8 +73,9 @@ hs_status hs__frames_alloc(hs__frames *d, int max_frames, int ndof) {
     d->mirrored = hs__calloc((size_t)max_frames, 1, "frame sides");
     d->kp = hs__calloc((size_t)max_frames * 3 * HS_NUM_JOINTS, sizeof(double), "frame keypoints");
     d->kp_present = hs__calloc((size_t)max_frames * HS_NUM_JOINTS, 1, "frame keypoints");
+    d->one_view = hs__calloc((size_t)max_frames, 1, "frame views");
     d->capacity = max_frames;
-    if (!d->frame_subject || !d->theta0 || !d->frame_first || !d->mirrored || !d->kp || !d->kp_present) {
+    if (!d->frame_subject || !d->theta0 || !d->frame_first || !d->mirrored || !d->kp || !d->kp_present || !d->one_view) {
         hs__frames_free(d);
         return HS_ERR_NO_MEMORY;
     }

@@ -23,6 +23,8 @@ typedef struct hs__frames {
     int8_t *mirrored;       /* F: 1 for a left-hand frame (mirrored into the right-hand model) */
     double *kp;             /* F * 75: the sidecar's rough keypoints (camera frame, mirrored like x) */
     int8_t *kp_present;     /* F * 25: which of them the sidecar gives (all 0: none) */
+    int8_t *one_view;       /* F: 1 for a depth-image frame, seen from one viewpoint at the camera
+                               frame's origin; 0 for a PLY cloud, which may hold several views */
 } hs__frames;
 
 hs_status hs__frames_alloc(hs__frames *d, int max_frames, int ndof);

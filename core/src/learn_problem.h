@@ -71,6 +71,18 @@ typedef struct hs__lp {
      * tangential to the surface at the rim, is also what a Gauss-Newton step
      * cannot realize (it would move the correspondence off the surface). */
     int trim_boundary;
+    /* Points matched to the surface's far side. A depth camera sees only
+     * surface that faces it, so a frame point of a one_view frame whose
+     * correspondence lies where the posed surface's outward normal n faces
+     * away from the camera at the origin, n . x > trim_back |n| |x|, is a
+     * wrong match: noise or a pose error carried it through a thin finger.
+     * Its pull would draw the hidden side in, thinning the hand and tilting
+     * the finger. hs__lp_reanchor gives such points weight 0 (with
+     * trim_boundary's trim_weight) until a later re-anchoring brings them
+     * back to the near side. one_view: per frame, NULL: no frame is trimmed
+     * (docs/learning.md, "Points on the far side"). */
+    const int8_t *one_view;
+    double trim_back;
     /* Newton iterations of each re-anchoring's closest-point walk (0: 4) */
     int reanchor_iters;
     /* Re-anchoring: a point whose walked correspondence is farther than this

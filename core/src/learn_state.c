@@ -36,6 +36,16 @@
 #ifndef HS__CORR_RETRY
 #define HS__CORR_RETRY 0.0005
 #endif
+/* trim_back (learn_problem.h): the cosine between the surface's outward
+ * normal and the view ray past which a one-view frame's point is on the far
+ * side. A little past the silhouette (0), for the pose and shape errors of
+ * a fit in progress. Validation subjects, standard models, PCA / joint
+ * posed mm: 3000-3019 untrimmed 1.194 / 1.119, -0.1: 1.130 / 1.036, 0:
+ * 1.122 / 1.031, 0.1: 1.119 / 1.034; 5000-5039 untrimmed 1.150 / 1.109, 0:
+ * 1.105 / 1.069, 0.1: 1.098 / 1.068 (docs/learning.md). */
+#ifndef HS__TRIM_BACK
+#define HS__TRIM_BACK 0.1
+#endif
 
 void hs__lp_default_weights(hs__lp *lp) {
     /* Residuals are scaled to millimetres (w_data = 1000 per metre): a
@@ -46,6 +56,7 @@ void hs__lp_default_weights(hs__lp *lp) {
      * forearm and flying points barely pull */
     lp->robust_scale = 0.005;
     lp->trim_boundary = 1;      /* points beyond the wrist opening weigh nothing (learn_problem.h) */
+    lp->trim_back = HS__TRIM_BACK; /* ... nor those on the far side of a one-view frame's surface */
     lp->corr_fallback = HS__CORR_FALLBACK; /* far correspondences looked up again (learn_problem.h) */
     /* shape regularizers: tuned on the synthetic benchmark (10 subjects x
      * 3 frames, held-out subjects): 10x weaker or 3x stronger generalized worse */
@@ -95,6 +106,7 @@ hs_status hs__lp_setup(hs__lp *lp, const hs_model *tmpl, const hs_surface *surf,
     lp->jr_off = t->jr_off; lp->jr_idx = t->jr_idx; lp->jr_w = t->jr_w; lp->jr_o = t->jr_o;
     lp->W_tmpl = tmpl->skin_w; lp->pose_mu = t->pose_mu; lp->pose_sigma = t->pose_sigma;
     lp->kp = d->kp; lp->kp_present = d->kp_present; /* weighed only where w_kp > 0 */
+    lp->one_view = d->one_view;
     lp->edges = t->edges; lp->n_edges = t->n_edges;
     hs__lp_default_weights(lp);
     lp->face = hs__calloc(d->N, sizeof(int32_t), "correspondence faces");
@@ -173,6 +185,7 @@ hs_status hs__lp_frame_problem(const hs__lp *lp, int f, hs__lp *sub) {
     sub->kp = lp->kp ? lp->kp + (size_t)f * 3 * HS_NUM_JOINTS : NULL;
     sub->kp_present = lp->kp_present ? lp->kp_present + (size_t)f * HS_NUM_JOINTS : NULL;
     sub->kp_wt = NULL;
+    sub->one_view = lp->one_view ? lp->one_view + f : NULL;
     sub->vj_count = sub->vj = NULL;
     sub->cache = NULL; sub->memo = NULL; sub->small_ws = NULL;
     int32_t *frame = hs__calloc(n ? n : 1, sizeof(int32_t), "frame points"); /* all frame 0 */
@@ -340,8 +353,20 @@ hs_status hs__lp_init_correspondences(hs__lp *lp, int threads) {
     return run_frames(lp, 1, threads);
 }
 
-static void trim_boundary(hs__lp *lp) {
-    if (!lp->trim_boundary || lp->N == 0) return;
+/* Whether point n of a one-view frame is matched to the far side of its
+ * frame's posed surface (learn_problem.h, trim_back). */
+static int far_side(const hs__lp *lp, size_t n) {
+    const int f = lp->frame[n];
+    if (!lp->one_view || !lp->one_view[f]) return 0;
+    double p[3], da[3], db[3], nrm[3];
+    hs__surface_eval1(lp->surf, lp->cache[f].P, lp->face[n], lp->ab[2 * n], lp->ab[2 * n + 1], p, da, db);
+    hs__v3_cross(da, db, nrm);
+    const double *x = lp->x + 3 * n;
+    return hs__v3_dot(nrm, x) > lp->trim_back * hs__v3_norm(nrm) * hs__v3_norm(x);
+}
+
+static void trim_points(hs__lp *lp) {
+    if ((!lp->trim_boundary && !lp->one_view) || lp->N == 0) return;
     if (!lp->trim_weight) {
         if (lp->point_weight) return; /* the caller's weights rule */
         lp->trim_weight = hs__alloc(lp->N, sizeof(double), "point weights");
@@ -350,7 +375,8 @@ static void trim_boundary(hs__lp *lp) {
     }
     size_t trimmed = 0;
     for (size_t n = 0; n < lp->N; n++) {
-        const int out = on_boundary(lp->surf->topo, lp->face[n], &lp->ab[2 * n]);
+        const int out =
+            (lp->trim_boundary && on_boundary(lp->surf->topo, lp->face[n], &lp->ab[2 * n])) || far_side(lp, n);
         lp->trim_weight[n] = out ? 0.0 : 1.0;
         trimmed += (size_t)out;
     }
@@ -362,7 +388,7 @@ void hs__lp_reanchor(hs__lp *lp, int threads) {
     if (lp->corr_fallback > 0 && !lp->corr_tried) /* (without it every far point is looked up each time) */
         lp->corr_tried = hs__calloc(lp->N ? lp->N : 1, sizeof(double), "re-anchoring");
     run_frames(lp, 0, threads); /* refine-only jobs cannot fail */
-    trim_boundary(lp);
+    trim_points(lp);
 }
 
 /* ---- stages -------------------------------------------------------------- */

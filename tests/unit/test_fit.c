@@ -693,6 +693,9 @@ static void test_frame_problem_matches_whole(void) {
          * runs that differ in their steps (the shared trust region) part
          * further than the check below allows for the same problem */
         lp[i].corr_fallback = 0;
+        /* nor the far side's trim, whose weights jump likewise (the frame
+         * problem's share of it is checked below) */
+        lp[i].one_view = NULL;
         hs__lp_enable_stencil_memo(&lp[i], (size_t)64 << 20);
         CHECK_OK(hs__lp_init_correspondences(&lp[i], 1));
     }
@@ -708,6 +711,12 @@ static void test_frame_problem_matches_whole(void) {
     memcpy(face0, lp[1].face, sizeof(int32_t) * n0);
     memcpy(ab0, lp[1].ab, sizeof(double) * 2 * n0);
     hs__lp sub;
+    /* the frame problem trims by its own frame's view */
+    lp[1].one_view = x.d.one_view;
+    CHECK_OK(hs__lp_frame_problem(&lp[1], 1, &sub));
+    CHECK(x.d.one_view[1] == 1 && sub.one_view == x.d.one_view + 1);
+    hs__lp_free_frame_problem(&sub);
+    lp[1].one_view = NULL;
     CHECK_OK(hs__lp_frame_problem(&lp[1], 1, &sub));
     CHECK(sub.F == 1 && sub.S == 1 && sub.N == n1);
     CHECK(sub.corr_fallback == lp[1].corr_fallback && sub.robust_scale == lp[1].robust_scale);

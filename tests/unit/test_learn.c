@@ -217,6 +217,71 @@ static void test_boundary_trim(void) {
     hs_model_destroy(m);
 }
 
+/* A depth camera sees only surface that faces it: a one-view frame's points
+ * matched to the surface's far side are weighed out when the correspondences
+ * are re-anchored, those on its near side are not, and a frame that may
+ * hold several views (a PLY cloud, one_view 0) keeps them all. The hand
+ * lies 0.5 m in front of the camera at the origin, points on its limit
+ * surface: where the outward normal faces the camera (cos > 0.3 with the
+ * ray towards it), and where it faces away (cos < -0.3). */
+static void test_far_side_trim(void) {
+    hs_model *m = NULL;
+    CHECK_OK(hs_model_create_template(&m));
+    hs_surface *surf = NULL;
+    CHECK_OK(hs_surface_create(m, &surf));
+    hs__frames d;
+    CHECK_OK(hs__frames_alloc(&d, 1, m->ndof));
+    d.S = 1;
+    d.F = 1;
+    d.theta0[2] = 0.5; /* the wrist 0.5 m along the view axis */
+    const size_t nv3 = 3 * (size_t)m->nv;
+    double *P = malloc(sizeof(double) * nv3), beta[1] = {1};
+    CHECK_OK(hs_model_pose(m, beta, 1, d.theta0, m->ndof, P, nv3, NULL, 0));
+    enum { NEAR = 300, FAR = 100 };
+    d.x = malloc(sizeof(double) * 3 * (NEAR + FAR));
+    d.frame = calloc(NEAR + FAR, sizeof(int32_t));
+    tu_rng rng = {23};
+    int near = 0, far = 0;
+    for (int tries = 0; (near < NEAR || far < FAR) && tries < 100000; tries++) {
+        int32_t face = (int32_t)(tu_uniform(&rng) * m->nf);
+        double a = tu_uniform(&rng), b = tu_uniform(&rng), p[3], da[3], db[3], n[3];
+        if (a + b > 1) { a = 1 - a; b = 1 - b; }
+        a = 1.0 / 3 + 0.9 * (a - 1.0 / 3);
+        b = 1.0 / 3 + 0.9 * (b - 1.0 / 3);
+        hs__surface_eval1(surf, P, face, a, b, p, da, db);
+        hs__v3_cross(da, db, n);
+        const double c = -hs__v3_dot(n, p) / (hs__v3_norm(n) * hs__v3_norm(p)); /* > 0: faces the camera */
+        if (c > 0.3 && near < NEAR) memcpy(&d.x[3 * near++], p, sizeof p);
+        else if (c < -0.3 && far < FAR) memcpy(&d.x[3 * (NEAR + far++)], p, sizeof p);
+    }
+    CHECKF(near == NEAR && far == FAR, "sampled %d near and %d far points", near, far);
+    d.N = NEAR + FAR;
+    d.frame_first[1] = d.N;
+    hs__tables t;
+    CHECK_OK(hs__tables_build(m, &t));
+    for (int one_view = 1; one_view >= 0; one_view--) {
+        d.one_view[0] = (int8_t)one_view;
+        hs__lp lp;
+        CHECK_OK(hs__lp_setup(&lp, m, surf, &t, &d, 1, m->basis_v, m->basis_l, m->skin_w, beta));
+        CHECK_OK(hs__lp_init_correspondences(&lp, 1));
+        hs__lp_reanchor(&lp, 1);
+        CHECK(lp.point_weight == lp.trim_weight && lp.trim_weight);
+        int near_cut = 0, far_cut = 0;
+        for (int i = 0; i < NEAR; i++) near_cut += lp.trim_weight[i] == 0.0;
+        for (int i = NEAR; i < NEAR + FAR; i++) far_cut += lp.trim_weight[i] == 0.0;
+        fprintf(stderr, "  one view %d: %d of %d near-side and %d of %d far-side points trimmed\n", one_view,
+                near_cut, NEAR, far_cut, FAR);
+        CHECKF(near_cut == 0 && far_cut == (one_view ? FAR : 0), "one view %d: %d near, %d far points trimmed",
+               one_view, near_cut, far_cut);
+        hs__lp_free_state(&lp);
+    }
+    hs__tables_free(&t);
+    hs__frames_free(&d);
+    hs_surface_destroy(surf);
+    free(P);
+    hs_model_destroy(m);
+}
+
 /* Pose fitting alone recovers the poses of frames sampled on the template. */
 static void test_fit_template_frames(void) {
     tmpl_frames tf;
@@ -590,6 +655,7 @@ int main(void) {
     RUN(test_learn_arguments);
     RUN(test_data_jacobians);
     RUN(test_boundary_trim);
+    RUN(test_far_side_trim);
     RUN(test_fit_template_frames);
     RUN(test_learn_end_to_end);
     RUN(test_learn_skin_weights);
