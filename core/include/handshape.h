@@ -820,7 +820,10 @@ typedef struct hs_fit hs_fit;
 /* Fit `model` (its bases fixed) to num_frames scans of one user (sidecar
  * paths, as for hs_scan_load): each frame starts from its rough
  * initialization (keypoints by IK, or its pose), then poses, the shared
- * beta and every correspondence are optimized with the robust energy.
+ * beta and every correspondence are optimized with the robust energy. A
+ * depth-image frame's points whose closest surface point faces away from
+ * the camera (a wrong match through a thin finger) weigh nothing while they
+ * do; a PLY cloud's points are all weighed (it may hold several views).
  * Left-hand frames are mirrored into the right-hand model and mirrored back
  * in hs_fit_get_posed_mesh. progress may be NULL; non-zero cancels.
  * About 0.1-0.3 s for 2 frames x 1000 points. */

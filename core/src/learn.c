@@ -251,6 +251,7 @@ typedef struct complete_ctx {
     double w_kp;    /* the keypoints' weight (keypoint_weight_factor) */
     double robust_scale; /* the data term's Cauchy scale (the first pass's is wider) */
     double *median; /* S: each subject's median point residual, or NULL: not wanted */
+    int far_trim;   /* 1: the far side's points are trimmed (learn_problem.h; not in the first pass) */
 } complete_ctx;
 
 static hs_status complete_one(void *user, int s, hs__run *run) {
@@ -273,6 +274,7 @@ static hs_status complete_one(void *user, int s, hs__run *run) {
     free(Vs);
     if (st == HS_OK) {
         ls.robust_scale = c->robust_scale;
+        if (!c->far_trim) ls.one_view = NULL; /* the first pass keeps every point (why: at lp0) */
         ls.w_lap *= c->o->smoothness;
         ls.w_kp = c->w_kp; /* evidence of the subject's joints (why: at the joint fit) */
         ls.kp_robust = HS__LEARN_KP_ROBUST;
@@ -301,11 +303,12 @@ static hs_status complete_one(void *user, int s, hs__run *run) {
 static hs_status complete_subjects(const hs_model *tmpl, hs_surface *surf, const hs__tables *t,
                                    const hs__frames *d, const hs_learn_options *o, const double *scale,
                                    double *theta, int32_t *face, double *ab, double *X, unsigned pose_free,
-                                   double w_kp, double robust_scale, hs__run *run, double *residual) {
+                                   double w_kp, double robust_scale, int far_trim, hs__run *run,
+                                   double *residual) {
     const int S = d->S;
     double *median = NULL;
     if (residual && !(median = hs__calloc((size_t)S, sizeof(double), "subject residuals"))) return HS_ERR_NO_MEMORY;
-    complete_ctx c = {tmpl, surf, t, d, o, scale, theta, ab, X, face, pose_free, w_kp, robust_scale, median};
+    complete_ctx c = {tmpl, surf, t, d, o, scale, theta, ab, X, face, pose_free, w_kp, robust_scale, median, far_trim};
     hs_status st = hs__run_jobs(S, 1, complete_one, &c, run);
     if (residual) {
         double sum = 0;
@@ -489,6 +492,14 @@ hs_status hs__learn_frames(const hs_model *tmpl, const hs__frames *d, const hs_l
         if (st != HS_OK) goto done;
     }
     lp0.robust_scale = wide_scale;
+    /* The first pass, from the rough initial poses, keeps the points on the
+     * far side: where a keypoint error misplaced a finger, its points may
+     * match the far side and are all that pulls it back. Trimming starts
+     * with the re-posing fits. (Validation subjects, joint model, posed mm:
+     * trimmed from the first pass 1.031 / 1.051 on 3000-3019 / 5000-5039,
+     * from re-posing 1.003 / 1.055; 20 % keypoint outliers, test subjects,
+     * PCA / joint 1.340 / 1.296 against 1.312 / 1.231.) */
+    lp0.one_view = NULL;
     lp0.w_beta = 1.0; /* a size prior of +-100 %: the data decides */
     /* the sidecars' keypoints weigh in from the start, as in fits: under the
      * template's generic pose prior they keep the fingers the surface data
@@ -521,7 +532,7 @@ hs_status hs__learn_frames(const hs_model *tmpl, const hs__frames *d, const hs_l
     memcpy(ab, lp0.ab, sizeof(double) * 2 * d->N);
     for (int q = 0; q < S; q++) scale[q] = 1.0 + lp0.beta[(size_t)q * 2 + 1];
     double residual = 0;
-    if ((st = complete_subjects(tmpl, surf, &t, d, &o, scale, theta, face, ab, X, HS__FREE_THETA, w_kp, wide_scale,
+    if ((st = complete_subjects(tmpl, surf, &t, d, &o, scale, theta, face, ab, X, HS__FREE_THETA, w_kp, wide_scale, 0,
                                 run, &residual)) !=
         HS_OK)
         goto done;
@@ -542,7 +553,7 @@ hs_status hs__learn_frames(const hs_model *tmpl, const hs__frames *d, const hs_l
         memcpy(face, lp0.face, sizeof(int32_t) * d->N);
         memcpy(ab, lp0.ab, sizeof(double) * 2 * d->N);
         if ((st = complete_subjects(tmpl, surf, &t, d, &o, scale, theta, face, ab, X, HS__FREE_THETA, w_kp,
-                                    wide_scale, run, NULL)) !=
+                                    wide_scale, 0, run, NULL)) !=
             HS_OK)
             goto done;
     }
@@ -559,8 +570,8 @@ hs_status hs__learn_frames(const hs_model *tmpl, const hs__frames *d, const hs_l
     for (int pass = 0; pass < HS__LEARN_REPOSE_PASSES; pass++)
         if ((st = repose_frames(tmpl, K, Vb, Lb, beta, d, theta, run)) != HS_OK) goto done;
     if (HS__LEARN_REPOSE_PASSES > 0) {
-        if ((st = complete_subjects(tmpl, surf, &t, d, &o, scale, theta, face, ab, X, 0, w_kp, o.robust_scale, run,
-                                    NULL)) != HS_OK)
+        if ((st = complete_subjects(tmpl, surf, &t, d, &o, scale, theta, face, ab, X, 0, w_kp, o.robust_scale, 1,
+                                    run, NULL)) != HS_OK)
             goto done;
         if ((st = hs__pca_basis(S, nv, X, K, basis, beta, Vb, Lb)) != HS_OK) goto done;
         run->stage_index++;
