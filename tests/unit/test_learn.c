@@ -158,24 +158,51 @@ static void test_data_jacobians(void) {
     check_data_jacobians(1);
 }
 
+/* The template at rest as one frame's model (the wrist at wrist_z along
+ * the view axis), its limit surface, posed mesh P and tables; the test
+ * fills in the frame's points. */
+typedef struct trim_fixture {
+    hs_model *m;
+    hs_surface *surf;
+    hs__frames d;
+    double *P;
+    hs__tables t;
+} trim_fixture;
+
+static void trim_fixture_open(trim_fixture *x, double wrist_z, size_t max_points) {
+    memset(x, 0, sizeof *x);
+    CHECK_OK(hs_model_create_template(&x->m));
+    CHECK_OK(hs_surface_create(x->m, &x->surf));
+    CHECK_OK(hs__frames_alloc(&x->d, 1, x->m->ndof));
+    x->d.S = 1;
+    x->d.F = 1;
+    x->d.theta0[2] = wrist_z;
+    const size_t nv3 = 3 * (size_t)x->m->nv;
+    const double beta[1] = {1};
+    x->P = malloc(sizeof(double) * nv3);
+    CHECK_OK(hs_model_pose(x->m, beta, 1, x->d.theta0, x->m->ndof, x->P, nv3, NULL, 0));
+    x->d.x = malloc(sizeof(double) * 3 * max_points);
+    x->d.frame = calloc(max_points, sizeof(int32_t));
+    CHECK_OK(hs__tables_build(x->m, &x->t));
+}
+
+static void trim_fixture_close(trim_fixture *x) {
+    hs__tables_free(&x->t);
+    hs__frames_free(&x->d);
+    hs_surface_destroy(x->surf);
+    free(x->P);
+    hs_model_destroy(x->m);
+}
+
 /* Points past the model's open boundary (a forearm behind the wrist
  * opening) are weighed out when the correspondences are re-anchored; points
  * on the surface are not. */
 static void test_boundary_trim(void) {
-    hs_model *m = NULL;
-    CHECK_OK(hs_model_create_template(&m));
-    hs_surface *surf = NULL;
-    CHECK_OK(hs_surface_create(m, &surf));
-    hs__frames d;
-    CHECK_OK(hs__frames_alloc(&d, 1, m->ndof));
-    d.S = 1;
-    d.F = 1;
-    const size_t nv3 = 3 * (size_t)m->nv;
-    double *P = malloc(sizeof(double) * nv3), beta[1] = {1};
-    CHECK_OK(hs_model_pose(m, beta, 1, d.theta0, m->ndof, P, nv3, NULL, 0)); /* the rest pose */
+    trim_fixture x;
     const int on = 400, off = 40;
-    d.x = malloc(sizeof(double) * 3 * (on + off));
-    d.frame = calloc(on + off, sizeof(int32_t));
+    trim_fixture_open(&x, 0.0, (size_t)(on + off)); /* the rest pose */
+    const hs_model *m = x.m;
+    hs__frames *d = &x.d;
     tu_rng rng = {21};
     for (int i = 0; i < on; i++) {
         int32_t face = (int32_t)(tu_uniform(&rng) * m->nf);
@@ -183,21 +210,20 @@ static void test_boundary_trim(void) {
         if (a + b > 1) { a = 1 - a; b = 1 - b; }
         a = 1.0 / 3 + 0.9 * (a - 1.0 / 3); /* off the edges */
         b = 1.0 / 3 + 0.9 * (b - 1.0 / 3);
-        hs__surface_eval1(surf, P, face, a, b, &d.x[3 * i], NULL, NULL);
+        hs__surface_eval1(x.surf, x.P, face, a, b, &d->x[3 * i], NULL, NULL);
     }
     for (int i = 0; i < off; i++) { /* a forearm: 2-5 cm behind the wrist opening (y = -2 cm) */
-        double *x = &d.x[3 * (on + i)];
+        double *p = &d->x[3 * (on + i)];
         const double t = 6.283185307 * tu_uniform(&rng);
-        x[0] = 0.02 * cos(t);
-        x[1] = -0.04 - 0.03 * tu_uniform(&rng);
-        x[2] = 0.012 * sin(t);
+        p[0] = 0.02 * cos(t);
+        p[1] = -0.04 - 0.03 * tu_uniform(&rng);
+        p[2] = 0.012 * sin(t);
     }
-    d.N = (size_t)(on + off);
-    d.frame_first[1] = d.N;
-    hs__tables t;
-    CHECK_OK(hs__tables_build(m, &t));
+    d->N = (size_t)(on + off);
+    d->frame_first[1] = d->N;
+    const double beta[1] = {1};
     hs__lp lp;
-    CHECK_OK(hs__lp_setup(&lp, m, surf, &t, &d, 1, m->basis_v, m->basis_l, m->skin_w, beta));
+    CHECK_OK(hs__lp_setup(&lp, m, x.surf, &x.t, d, 1, m->basis_v, m->basis_l, m->skin_w, beta));
     lp.trim_boundary = 1;
     CHECK_OK(hs__lp_init_correspondences(&lp, 1));
     hs__lp_reanchor(&lp, 1);
@@ -210,11 +236,7 @@ static void test_boundary_trim(void) {
     CHECKF(on_cut == 0 && off_kept == 0, "%d surface points trimmed, %d forearm points kept", on_cut, off_kept);
     hs__lp_free_state(&lp);
     CHECK(lp.trim_weight == NULL && lp.point_weight == NULL);
-    hs__tables_free(&t);
-    hs__frames_free(&d);
-    hs_surface_destroy(surf);
-    free(P);
-    hs_model_destroy(m);
+    trim_fixture_close(&x);
 }
 
 /* A depth camera sees only surface that faces it: a one-view frame's points
@@ -225,21 +247,11 @@ static void test_boundary_trim(void) {
  * surface: where the outward normal faces the camera (cos > 0.3 with the
  * ray towards it), and where it faces away (cos < -0.3). */
 static void test_far_side_trim(void) {
-    hs_model *m = NULL;
-    CHECK_OK(hs_model_create_template(&m));
-    hs_surface *surf = NULL;
-    CHECK_OK(hs_surface_create(m, &surf));
-    hs__frames d;
-    CHECK_OK(hs__frames_alloc(&d, 1, m->ndof));
-    d.S = 1;
-    d.F = 1;
-    d.theta0[2] = 0.5; /* the wrist 0.5 m along the view axis */
-    const size_t nv3 = 3 * (size_t)m->nv;
-    double *P = malloc(sizeof(double) * nv3), beta[1] = {1};
-    CHECK_OK(hs_model_pose(m, beta, 1, d.theta0, m->ndof, P, nv3, NULL, 0));
     enum { NEAR = 300, FAR = 100 };
-    d.x = malloc(sizeof(double) * 3 * (NEAR + FAR));
-    d.frame = calloc(NEAR + FAR, sizeof(int32_t));
+    trim_fixture x;
+    trim_fixture_open(&x, 0.5, NEAR + FAR); /* the wrist 0.5 m along the view axis */
+    const hs_model *m = x.m;
+    hs__frames *d = &x.d;
     tu_rng rng = {23};
     int near = 0, far = 0;
     for (int tries = 0; (near < NEAR || far < FAR) && tries < 100000; tries++) {
@@ -248,21 +260,20 @@ static void test_far_side_trim(void) {
         if (a + b > 1) { a = 1 - a; b = 1 - b; }
         a = 1.0 / 3 + 0.9 * (a - 1.0 / 3);
         b = 1.0 / 3 + 0.9 * (b - 1.0 / 3);
-        hs__surface_eval1(surf, P, face, a, b, p, da, db);
+        hs__surface_eval1(x.surf, x.P, face, a, b, p, da, db);
         hs__v3_cross(da, db, n);
         const double c = -hs__v3_dot(n, p) / (hs__v3_norm(n) * hs__v3_norm(p)); /* > 0: faces the camera */
-        if (c > 0.3 && near < NEAR) memcpy(&d.x[3 * near++], p, sizeof p);
-        else if (c < -0.3 && far < FAR) memcpy(&d.x[3 * (NEAR + far++)], p, sizeof p);
+        if (c > 0.3 && near < NEAR) memcpy(&d->x[3 * near++], p, sizeof p);
+        else if (c < -0.3 && far < FAR) memcpy(&d->x[3 * (NEAR + far++)], p, sizeof p);
     }
     CHECKF(near == NEAR && far == FAR, "sampled %d near and %d far points", near, far);
-    d.N = NEAR + FAR;
-    d.frame_first[1] = d.N;
-    hs__tables t;
-    CHECK_OK(hs__tables_build(m, &t));
+    d->N = NEAR + FAR;
+    d->frame_first[1] = d->N;
+    const double beta[1] = {1};
     for (int one_view = 1; one_view >= 0; one_view--) {
-        d.one_view[0] = (int8_t)one_view;
+        d->one_view[0] = (int8_t)one_view;
         hs__lp lp;
-        CHECK_OK(hs__lp_setup(&lp, m, surf, &t, &d, 1, m->basis_v, m->basis_l, m->skin_w, beta));
+        CHECK_OK(hs__lp_setup(&lp, m, x.surf, &x.t, d, 1, m->basis_v, m->basis_l, m->skin_w, beta));
         CHECK_OK(hs__lp_init_correspondences(&lp, 1));
         hs__lp_reanchor(&lp, 1);
         CHECK(lp.point_weight == lp.trim_weight && lp.trim_weight);
@@ -275,11 +286,7 @@ static void test_far_side_trim(void) {
                one_view, near_cut, far_cut);
         hs__lp_free_state(&lp);
     }
-    hs__tables_free(&t);
-    hs__frames_free(&d);
-    hs_surface_destroy(surf);
-    free(P);
-    hs_model_destroy(m);
+    trim_fixture_close(&x);
 }
 
 /* Pose fitting alone recovers the poses of frames sampled on the template. */
