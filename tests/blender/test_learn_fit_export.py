@@ -243,16 +243,19 @@ def _turned(theta, axis, degrees):
 
 def test_fit_restarts_stuck_frame(clean_scene, model_k3, tmp_path):
     """A frame whose start has the hand turned (its sidecar's init pose: the
-    true pose turned -30 degrees about the hand's z axis) leaves the pose fit
+    true pose turned -45 degrees about the hand's x axis) leaves the pose fit
     stuck with the scan unexplained; the fit refits it from other starts, the
     binding says which frame, the operator's summary counts it and the hand
-    carries handshape_restarted."""
+    carries handshape_restarted. (Until session 22 the start was turned -30
+    degrees about z; since the fits weigh out points on the surface's far
+    side, the pose stage recovers from that, and from -60 about z, by
+    itself.)"""
     data = str(tmp_path / "turned")
     binding.synth_dataset(data, subjects=1, frames_per_subject=2, seed=7)
     path = os.path.join(data, "subject_000", "frame_00.json")
     with open(path) as fh:
         side = json.load(fh)
-    side["init"] = {"pose": {"theta": _turned(side["ground_truth"]["pose"]["theta"], 2, -30)}}
+    side["init"] = {"pose": {"theta": _turned(side["ground_truth"]["pose"]["theta"], 1, -45)}}
     with open(path, "w") as fh:
         json.dump(side, fh)
     frames = [path, os.path.join(data, "subject_000", "frame_01.json")]
