@@ -255,7 +255,7 @@ def test_fit_restarts_stuck_frame(clean_scene, model_k3, tmp_path):
     path = os.path.join(data, "subject_000", "frame_00.json")
     with open(path) as fh:
         side = json.load(fh)
-    side["init"] = {"pose": {"theta": _turned(side["ground_truth"]["pose"]["theta"], 1, -45)}}
+    side["init"] = {"pose": {"theta": _turned(side["ground_truth"]["pose"]["theta"], 0, -45)}}
     with open(path, "w") as fh:
         json.dump(side, fh)
     frames = [path, os.path.join(data, "subject_000", "frame_01.json")]
