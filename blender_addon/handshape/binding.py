@@ -211,6 +211,8 @@ _SIGNATURES = {
     "hs_fit_get_beta": (_S, [_P, _D, _SZ]),
     "hs_fit_get_pose": (_S, [_P, ctypes.c_int, _D, _SZ]),
     "hs_fit_get_frame_error": (_S, [_P, ctypes.c_int, _D, _D, _D, ctypes.POINTER(_SZ)]),
+    "hs_fit_get_frame_use": (_S, [_P, ctypes.c_int, ctypes.POINTER(_SZ), ctypes.POINTER(_SZ),
+                                  ctypes.POINTER(_SZ), _D, _D, _D]),
     "hs_fit_get_keypoint_error": (_S, [_P, _D, ctypes.POINTER(ctypes.c_int), _D]),
     "hs_fit_get_keypoint_weights": (_S, [_P, ctypes.c_int, _D, _SZ, ctypes.POINTER(ctypes.c_int)]),
     "hs_fit_get_frame_restarted": (_S, [_P, ctypes.c_int, ctypes.POINTER(ctypes.c_int)]),
@@ -744,6 +746,18 @@ class Fit(_Handle):
                                                 ctypes.byref(med), ctypes.byref(p95),
                                                 ctypes.byref(n)))
         return {"mean": mean.value, "median": med.value, "p95": p95.value, "num_points": n.value}
+
+    def frame_use(self, frame):
+        """The frame's points the fit used and their distances to it (m), and
+        those it set aside: matched beyond the wrist opening (the forearm's)
+        or to surface facing away from the camera (hs_fit_get_frame_use)."""
+        used, wrist, far = _SZ(), _SZ(), _SZ()
+        mean, med, p95 = ctypes.c_double(), ctypes.c_double(), ctypes.c_double()
+        _check(self._lib.hs_fit_get_frame_use(self.handle, int(frame), ctypes.byref(used), ctypes.byref(wrist),
+                                              ctypes.byref(far), ctypes.byref(mean), ctypes.byref(med),
+                                              ctypes.byref(p95)))
+        return {"num_used": used.value, "beyond_wrist": wrist.value, "far_side": far.value,
+                "mean": mean.value, "median": med.value, "p95": p95.value}
 
     def keypoint_error(self):
         """The keypoints against the fitted joints: RMS (m), how many, and the

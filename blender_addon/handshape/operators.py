@@ -664,7 +664,12 @@ class HANDSHAPE_OT_fit(_LibraryOperator, bpy.types.Operator):
                 hands = scene_build.build_fit(fit, model, scans, model_path=props.model_path,
                                               heat_max_mm=props.heat_max_mm)
                 beta = fit.beta()
-                errs = [fit.frame_error(i)["mean"] * 1e3 for i in range(fit.num_frames)]
+                # the residual of the points the fit used: the forearm's and the
+                # far side's, set aside, would read as a bad fit
+                uses = [fit.frame_use(i) for i in range(fit.num_frames)]
+                errs = [u["mean"] * 1e3 for u in uses]
+                aside = sum(u["beyond_wrist"] + u["far_side"] for u in uses)
+                total = sum(fit.frame_error(i)["num_points"] for i in range(fit.num_frames))
                 kp = fit.keypoint_error()
                 distrusted = sum(fit.keypoint_weights(i)[1] for i in range(fit.num_frames))
                 restarted = sum(fit.restarted(i) for i in range(fit.num_frames))
@@ -674,6 +679,9 @@ class HANDSHAPE_OT_fit(_LibraryOperator, bpy.types.Operator):
         props.last_fit_beta = json.dumps([float(b) for b in beta])
         props.last_fit_summary = "%d frames, mean residual %s mm, %.2f s" % (
             len(scans), ", ".join("%.2f" % e for e in errs), dt)
+        if aside:
+            # points beyond the wrist (the forearm) or hidden from the camera
+            props.last_fit_summary += "; %d of %d points set aside" % (aside, total)
         if kp["count"] and kp["weight_factor"] != 1.0:
             # the user's tracker is noisier (or better) than the weight's tuning
             props.last_fit_summary += "; keypoints %.0f mm RMS, weighed x%.2f" % (

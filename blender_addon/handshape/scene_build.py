@@ -552,6 +552,10 @@ def build_fit(fit, model, scan_objs, model_path="", heat_max_mm=5.0, density=3):
         hobj[PROP_SCAN] = sobj.get(PROP_SCAN, "")
         err = fit.frame_error(fi)
         hobj["handshape_residual_mm"] = [err["mean"] * 1e3, err["median"] * 1e3, err["p95"] * 1e3]
+        # the points the fit used (their residual) and those it set aside
+        use = fit.frame_use(fi)
+        hobj["handshape_used_residual_mm"] = [use["mean"] * 1e3, use["median"] * 1e3, use["p95"] * 1e3]
+        hobj["handshape_points_set_aside"] = [use["beyond_wrist"], use["far_side"]]
         # the keypoints the fit weighed down as a tracker's gross errors
         kw, _ = fit.keypoint_weights(fi)
         names = binding.joint_names()

@@ -91,6 +91,14 @@ int cli_fit(int argc, char **argv) {
         hs_fit_get_frame_error(fit, i, &mean, &med, &p95, &np);
         printf("  frame %d: %zu points, scan to fit mean %.2f mm, median %.2f mm, 95th %.2f mm  (%s)\n", i, np,
                1e3 * mean, 1e3 * med, 1e3 * p95, scans[i]);
+        size_t used, wrist, far;
+        if (hs_fit_get_frame_use(fit, i, &used, &wrist, &far, &mean, &med, &p95) == HS_OK && used < np) {
+            printf("           the %zu it used: mean %.2f mm, median %.2f mm, 95th %.2f mm; set aside:", used,
+                   1e3 * mean, 1e3 * med, 1e3 * p95);
+            if (wrist) printf(" %zu beyond the wrist (forearm)%s", wrist, far ? "," : "");
+            if (far) printf(" %zu on the far side (hidden from the camera)", far);
+            printf("\n");
+        }
         double kw[25];
         int lost = 0;
         if (hs_fit_get_keypoint_weights(fit, i, kw, 25, &lost) == HS_OK && lost > 0) {

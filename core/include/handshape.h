@@ -841,6 +841,15 @@ HS_API hs_status hs_fit_get_pose(const hs_fit *fit, int frame, double *theta, si
  * median, 95th percentile, and the number of points; outputs may be NULL. */
 HS_API hs_status hs_fit_get_frame_error(const hs_fit *fit, int frame, double *mean, double *median,
                                         double *p95, size_t *num_points);
+/* What the fit made of frame `frame`'s points (hs_fit_get_frame_error counts
+ * them all). *num_used weighed in. The fit set the others aside (weight 0):
+ * *beyond_wrist were matched to the model's wrist opening (the forearm's:
+ * the model ends at the wrist) and *far_side, in a depth image, to surface
+ * facing away from the camera, which the camera cannot have seen (noise, or
+ * a finger fitted a little off). mean, median, p95: the used points'
+ * distances to the fitted surface (metres; 0 if none). Outputs may be NULL. */
+HS_API hs_status hs_fit_get_frame_use(const hs_fit *fit, int frame, size_t *num_used, size_t *beyond_wrist,
+                                      size_t *far_side, double *mean, double *median, double *p95);
 /* The frames' keypoints (their sidecars' rough joint positions) against
  * the fitted joints: root mean square distance over all frames' present
  * keypoints (metres, 0 if the frames had none) and how many there were.
@@ -865,7 +874,7 @@ HS_API hs_status hs_fit_get_keypoint_weights(const hs_fit *fit, int frame, doubl
  * kinematics on the frame's rough keypoints (or the sidecar's pose); from
  * some views (a fist seen from the side) it can settle with the whole hand
  * turned, leaving the scan unexplained: its median distance to the fit
- * above 1.3 times that of the subject's other frames (or of a frame from
+ * above 1.5 times that of the subject's other frames (or of a frame from
  * the default sensor, at least). Such a frame is fitted again from its
  * start turned by +-30 degrees about each of the hand's axes, and a start
  * after which the frame is explained about as well as the others (within

@@ -168,6 +168,23 @@ hs_status hs_fit_get_frame_error(const hs_fit *f, int frame, double *mean, doubl
     return HS_OK;
 }
 
+hs_status hs_fit_get_frame_use(const hs_fit *f, int frame, size_t *num_used, size_t *beyond_wrist, size_t *far_side,
+                               double *mean, double *median, double *p95) {
+    const char *fn = "hs_fit_get_frame_use";
+    HS_TRY(check_fit(f, fn));
+    HS_TRY(check_frame(f, frame, fn));
+    const size_t *c = f->res.frame_use + 3 * frame;
+    const double *u = f->res.frame_used_stats + 3 * frame;
+    if (num_used) *num_used = c[0];
+    if (beyond_wrist) *beyond_wrist = c[1];
+    if (far_side) *far_side = c[2];
+    if (mean) *mean = u[0];
+    if (median) *median = u[1];
+    if (p95) *p95 = u[2];
+    hs__clear_error();
+    return HS_OK;
+}
+
 hs_status hs_fit_get_frame_restarted(const hs_fit *f, int frame, int *restarted) {
     const char *fn = "hs_fit_get_frame_restarted";
     HS_TRY(check_fit(f, fn));
@@ -233,6 +250,19 @@ hs_status hs_fit_write_report(const hs_fit *f, const hs_model *model, const char
         json_object_set_new(r, "median_mm", json_real(1e3 * f->res.frame_stats[3 * i + 1]));
         json_object_set_new(r, "p95_mm", json_real(1e3 * f->res.frame_stats[3 * i + 2]));
         json_object_set_new(fr, "residual", r);
+        /* the points the fit used and those it set aside (hs_fit_get_frame_use) */
+        const size_t *c = f->res.frame_use + 3 * i;
+        const double *u = f->res.frame_used_stats + 3 * i;
+        json_t *used = json_object();
+        json_object_set_new(used, "points", json_integer((json_int_t)c[0]));
+        json_object_set_new(used, "mean_mm", json_real(1e3 * u[0]));
+        json_object_set_new(used, "median_mm", json_real(1e3 * u[1]));
+        json_object_set_new(used, "p95_mm", json_real(1e3 * u[2]));
+        json_object_set_new(fr, "used", used);
+        json_t *aside = json_object();
+        json_object_set_new(aside, "beyond_wrist", json_integer((json_int_t)c[1]));
+        json_object_set_new(aside, "far_side", json_integer((json_int_t)c[2]));
+        json_object_set_new(fr, "set_aside", aside);
         json_t *lost = json_array();
         for (int j = 0; j < HS_NUM_JOINTS; j++) {
             if (hs__kp_distrusted(f->res.kp_wt[(size_t)i * HS_NUM_JOINTS + j]))

@@ -780,12 +780,18 @@ hs_status hs__fit_frames(const hs_model *model, const hs__frames *d, hs__run *ru
         res->P = hs__alloc((size_t)d->F * 3 * model->nv, sizeof(double), "fitted meshes");
         res->frame_stats = hs__alloc((size_t)d->F * 3, sizeof(double), "fit statistics");
         res->frame_points = hs__alloc((size_t)d->F, sizeof(size_t), "fit point counts");
-        if (!res->beta || !res->theta || !res->P || !res->frame_stats || !res->frame_points || !res->kp_wt)
+        res->frame_used_stats = hs__alloc((size_t)d->F * 3, sizeof(double), "fit statistics");
+        res->frame_use = hs__alloc((size_t)d->F * 3, sizeof(size_t), "fit point counts");
+        if (!res->beta || !res->theta || !res->P || !res->frame_stats || !res->frame_points || !res->kp_wt ||
+            !res->frame_used_stats || !res->frame_use)
             st = HS_ERR_NO_MEMORY;
         else {
-            for (int f = 0; f < d->F; f++)
-                hs__lp_frame_errors(&lp, f, &res->frame_stats[3 * f], &res->frame_stats[3 * f + 1],
-                                    &res->frame_stats[3 * f + 2], &res->frame_points[f]);
+            for (int f = 0; f < d->F; f++) {
+                double *a = res->frame_stats + 3 * f, *u = res->frame_used_stats + 3 * f;
+                size_t *c = res->frame_use + 3 * f;
+                hs__lp_frame_errors(&lp, f, &a[0], &a[1], &a[2], &res->frame_points[f]);
+                hs__lp_frame_used_errors(&lp, f, &u[0], &u[1], &u[2], &c[0], &c[1], &c[2]);
+            }
             memcpy(res->beta, lp.beta, sizeof(double) * (size_t)d->S * K);
             memcpy(res->theta, lp.theta, sizeof(double) * (size_t)d->F * nd);
             for (int f = 0; f < d->F; f++)
@@ -804,7 +810,8 @@ hs_status hs__fit_frames(const hs_model *model, const hs__frames *d, hs__run *ru
 
 void hs__fit_result_free(hs__fit_result *r) {
     hs_surface_destroy(r->surf);
-    free(r->beta); free(r->theta); free(r->P); free(r->frame_stats); free(r->frame_points); free(r->kp_wt); free(r->restarted);
+    free(r->beta); free(r->theta); free(r->P); free(r->frame_stats); free(r->frame_points);
+    free(r->frame_used_stats); free(r->frame_use); free(r->kp_wt); free(r->restarted);
     memset(r, 0, sizeof *r);
 }
 

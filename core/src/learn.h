@@ -33,6 +33,8 @@ typedef struct hs__fit_result {
     double *P;                /* F*3nv: each frame's posed control mesh */
     double *frame_stats;      /* F*3: mean, median, 95th percentile per frame, metres */
     size_t *frame_points;     /* F: points per frame */
+    double *frame_used_stats; /* F*3: the same over the points the fit used (not set aside) */
+    size_t *frame_use;        /* F*3: points used, set aside beyond the wrist opening, on the far side */
     hs_surface *surf;         /* the fitted model's limit surface (for distances to the fit) */
     double kp_rms;            /* keypoints to the fitted joints, RMS over all frames, metres (0: none) */
     int kp_count;             /* keypoints present in all frames */

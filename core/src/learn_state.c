@@ -477,3 +477,22 @@ void hs__lp_frame_errors(const hs__lp *lp, int f, double *mean, double *median, 
     hs__stats(e, n1 - n0, mean, median, p95);
     free(e);
 }
+
+void hs__lp_frame_used_errors(const hs__lp *lp, int f, double *mean, double *median, double *p95, size_t *used,
+                              size_t *beyond_wrist, size_t *far) {
+    size_t n0 = first_point(lp, f), n1 = first_point(lp, f + 1), k = 0;
+    *beyond_wrist = *far = 0;
+    double *e = malloc(sizeof(double) * (n1 > n0 ? n1 - n0 : 1));
+    if (!e) { *mean = *median = *p95 = NAN; *used = 0; return; }
+    distances(lp, n0, n1, e);
+    /* the same tests as trim_points, in its order: a point at the wrist
+     * opening is counted there whatever its side */
+    for (size_t n = n0; n < n1; n++) {
+        if (lp->trim_boundary && on_boundary(lp->surf->topo, lp->face[n], &lp->ab[2 * n])) (*beyond_wrist)++;
+        else if (far_side(lp, n)) (*far)++;
+        else e[k++] = e[n - n0];
+    }
+    *used = k;
+    hs__stats(e, k, mean, median, p95);
+    free(e);
+}

@@ -73,6 +73,12 @@ hs_status hs__lp_stage(hs__lp *lp, unsigned free, int rounds, int iters, const c
 void hs__lp_point_errors(hs__lp *lp, double *mean, double *median, double *p95);
 /* The same for the points of frame f (as the correspondences stand). */
 void hs__lp_frame_errors(const hs__lp *lp, int f, double *mean, double *median, double *p95, size_t *count);
+/* The same over the points of frame f that the fit uses (used of them),
+ * leaving out those it sets aside as trim_points does: beyond_wrist, matched
+ * to the wrist opening (the forearm's), and far, matched to surface facing
+ * away from the camera (learn_problem.h, trim_boundary and trim_back). */
+void hs__lp_frame_used_errors(const hs__lp *lp, int f, double *mean, double *median, double *p95, size_t *used,
+                              size_t *beyond_wrist, size_t *far);
 
 /* The unknowns back in the model layout: V (K*3nv), L (K*75). */
 void hs__lp_get_basis(const hs__lp *lp, double *V, double *L);

@@ -140,6 +140,19 @@ def test_fit_and_export(clean_scene, dataset, model_k3, tmp_path):
         hw = np.array([(h.matrix_world @ v.co)[:] for v in h.data.vertices])
         sw = np.array([(s.matrix_world @ v.co)[:] for v in s.data.vertices])
         assert np.linalg.norm(hw.mean(0) - sw.mean(0)) < 0.05
+        # the residual of the points the fit used, and the count of those it
+        # set aside (beyond the wrist, on the far side), next to all points'
+        used, aside = h["handshape_used_residual_mm"], h["handshape_points_set_aside"]
+        assert len(used) == 3 and len(aside) == 2 and min(aside) >= 0, (list(used), list(aside))
+        assert 0 < used[0] <= h["handshape_residual_mm"][0], (list(used), list(h["handshape_residual_mm"]))
+    with binding.Model.load(model_k3) as m, binding.Fit.run(m, [s[scene_build.PROP_SCAN] for s in scans],
+                                                         max_points=300, iterations=5) as fit:
+        for f in range(fit.num_frames):
+            use, err = fit.frame_use(f), fit.frame_error(f)
+            assert use["num_used"] + use["beyond_wrist"] + use["far_side"] == err["num_points"], (use, err)
+            assert use["num_used"] > err["num_points"] // 2 and use["mean"] <= err["mean"], (use, err)
+        aside = sum(fit.frame_use(f)["beyond_wrist"] + fit.frame_use(f)["far_side"] for f in range(fit.num_frames))
+    assert ("set aside" in props.last_fit_summary) == (aside > 0), (aside, props.last_fit_summary)
     print("\nfit: " + props.last_fit_summary)
     # fitted hands record their scan's path too, but are not scans: selected along
     # with the scans, they are neither fitted nor counted as scans

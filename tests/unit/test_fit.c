@@ -58,6 +58,7 @@ static void frame_path(char *out, size_t cap, const char *name, int f) {
 }
 
 static void test_fit_right_and_left(void) {
+    size_t set_aside[2] = {0, 0}; /* beyond the wrist, on the far side, over all frames */
     hs_model *m = NULL;
     CHECK_OK(hs_model_create_template(&m));
     for (int left = 0; left < 2; left++) {
@@ -87,8 +88,23 @@ static void test_fit_right_and_left(void) {
             CHECKF(mean > 0 && mean < 0.006, "%s frame %d: mean scan-to-fit %.2f mm", name, f, 1e3 * mean);
             CHECK_OK(hs_fit_true_surface_error(fit, m, f, &tmean, NULL, NULL));
             CHECKF(tmean < 0.008, "%s frame %d: true surface %.2f mm", name, f, 1e3 * tmean);
-            fprintf(stderr, "  %s frame %d: %zu points, scan to fit %.2f mm, true surface to fit %.2f mm\n", name, f,
-                    np, 1e3 * mean, 1e3 * tmean);
+            /* the points it used and those it set aside make up the frame;
+             * the ones set aside (the forearm's, the far side's) lie off the
+             * surface, so the used ones are closer */
+            size_t used = 0, wrist = 0, far = 0;
+            double umean, umed, up95;
+            CHECK_OK(hs_fit_get_frame_use(fit, f, &used, &wrist, &far, &umean, &umed, &up95));
+            CHECKF(used + wrist + far == np, "%s frame %d: %zu used + %zu + %zu set aside of %zu", name, f, used,
+                   wrist, far, np);
+            CHECKF(used > np / 2 && umean <= mean && up95 <= p95 && umed > 0,
+                   "%s frame %d: %zu used of %zu, mean %.2f / %.2f mm, 95th %.2f / %.2f", name, f, used, np,
+                   1e3 * umean, 1e3 * mean, 1e3 * up95, 1e3 * p95);
+            CHECK_OK(hs_fit_get_frame_use(fit, f, NULL, NULL, NULL, NULL, NULL, NULL));
+            set_aside[0] += wrist;
+            set_aside[1] += far;
+            fprintf(stderr, "  %s frame %d: %zu points, scan to fit %.2f mm, true surface to fit %.2f mm; %zu used "
+                    "(%.2f mm), %zu beyond the wrist, %zu on the far side\n", name, f, np, 1e3 * mean, 1e3 * tmean,
+                    used, 1e3 * umean, wrist, far);
             /* the posed mesh is in camera coordinates: near the scan's points */
             int nv = hs_model_num_vertices(m), mirrored = -1;
             double *V = malloc(sizeof(double) * 3 * nv);
@@ -115,8 +131,18 @@ static void test_fit_right_and_left(void) {
         CHECK_OK(hs_fit_write_report(fit, m, rep));
         struct stat st;
         CHECK(stat(rep, &st) == 0 && st.st_size > 500);
+        size_t len;
+        char *txt = (char *)tu_read_file(rep, &len);
+        CHECKF(txt && strstr(txt, "\"used\"") && strstr(txt, "\"beyond_wrist\"") && strstr(txt, "\"far_side\""),
+               "%s: the report lacks the points used and set aside", rep);
+        free(txt);
+        CHECK_ERR(hs_fit_get_frame_use(fit, 2, NULL, NULL, NULL, NULL, NULL, NULL), HS_ERR_OUT_OF_RANGE);
+        CHECK_ERR(hs_fit_get_frame_use(NULL, 0, NULL, NULL, NULL, NULL, NULL, NULL), HS_ERR_INVALID_ARGUMENT);
         hs_fit_destroy(fit);
     }
+    /* the synthetic scenes show the forearm, and the segmentation's wrist
+     * cut, 25 mm behind the rough wrist, leaves some of it */
+    CHECKF(set_aside[0] > 0, "no point set aside beyond the wrist (%zu on the far side)", set_aside[1]);
     hs_model_destroy(m);
 }
 
