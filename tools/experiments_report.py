@@ -40,7 +40,11 @@ def main(out):
              "Produced by `tools/run_experiments.sh` (bench/bench_learn). Held-out subjects are personalized",
              "from their first frames; errors in mm (mean). *posed*: the frame's true surface to the fitted",
              "surface; *neutral*: the personalized neutral shape V(beta) to the subject's true neutral",
-             "surface (pose aside); *scan*: the scan's points to the fitted surface.", ""]
+             "surface (pose aside); *scan*: the scan's points to the fitted surface.", "",
+             "K counts the mean: a learned model's shape is V(beta) = V_1 + sum_k>1 beta_k V_k with",
+             "beta_1 = 1, so K = 1 is the learned mean shape alone, without even a size. The template",
+             "baseline always has its global scale (the template and one size mode), which a learned",
+             "model has only from K = 2 on: at K = 1 the template is ahead of both.", ""]
 
     def table(title, rows, key, part=1, cols=methods, level="##"):
         lines.append(level + " " + title)

@@ -878,9 +878,11 @@ HS_API hs_status hs_fit_get_keypoint_weights(const hs_fit *fit, int frame, doubl
  * the default sensor, at least). Such a frame is fitted again from its
  * start turned by +-30 degrees about each of the hand's axes, and a start
  * after which the frame is explained about as well as the others (within
- * 1.25 times) or clearly better than before (by 20 %) is kept; otherwise the
- * frame stays as it was, and its residual (hs_fit_get_frame_error) says it
- * is suspect. */
+ * 1.25 times) or clearly better than before (by 20 %) is kept; if none is,
+ * from its start turned by +-90 and 180 degrees about each axis (a start
+ * with the back of the hand taken for the palm), by the same rule. If none
+ * of those is kept either, the frame stays as it was, and its residual
+ * (hs_fit_get_frame_error) says it is suspect. */
 HS_API hs_status hs_fit_get_frame_restarted(const hs_fit *fit, int frame, int *restarted);
 /* The frame's posed control mesh (3 * num_vertices doubles) in the scan's
  * camera coordinates; *mirrored (may be NULL) is 1 for a left hand, whose

@@ -13,7 +13,9 @@
  * frame is recognized by that residual and fitted again from its start
  * turned by ±30° about each of the hand's axes, on a problem of that frame
  * alone; a start after which the frame looks like its subject's others, or
- * is explained clearly better than before, is kept. The frames that were
+ * is explained clearly better than before, is kept. A frame none of those
+ * unsticks (a start turned by 90° or more: the back of the hand taken for
+ * the palm) is tried from ±90° and 180° turns next. The frames that were
  * not stuck are left exactly as they were. docs/learning.md has the figures.
  */
 #include "learn.h"
@@ -60,8 +62,19 @@
 #ifndef HS__FIT_BETTER_FACTOR
 #define HS__FIT_BETTER_FACTOR 0.8
 #endif
-#define HS__FIT_RESTART_DEGREES 30.0
-#define HS__FIT_RESTART_STARTS 6 /* +-angle about the hand's x, y and z axes */
+/* The starts, in two rings: first the frame's start turned +-30 degrees
+ * about each of the hand's axes; a frame that none of those unsticks, then
+ * +-90 degrees about each axis and 180 about each (the hand seen from its
+ * other side: the palm for the back, as a tracker may take it). The second
+ * ring costs only such frames; the first ring's frames come out as they did
+ * before it existed. */
+typedef struct start_turn {
+    int axis;
+    double degrees;
+} start_turn;
+static const start_turn ring1[] = {{0, 30}, {0, -30}, {1, 30}, {1, -30}, {2, 30}, {2, -30}};
+static const start_turn ring2[] = {{0, 90}, {0, -90}, {1, 90}, {1, -90}, {2, 90}, {2, -90}, {0, 180}, {1, 180},
+                                   {2, 180}};
 
 static size_t frame_points(const hs__frames *d, int f) { return d->frame_first[f + 1] - d->frame_first[f]; }
 
@@ -92,6 +105,8 @@ typedef struct starts {
     const hs__lp *lp;
     const hs__frames *d;
     const int *frames;
+    const start_turn *turns; /* the ring */
+    int nturns;
     int rounds, iterations;
     const char *name;
     hs__lp *sub;    /* per job: its frame's problem, kept for the choice (zeroed until made) */
@@ -100,28 +115,32 @@ typedef struct starts {
 
 static hs_status run_start(void *ctx, int i, hs__run *run) {
     starts *c = ctx;
-    const int f = c->frames[i / HS__FIT_RESTART_STARTS], a = i % HS__FIT_RESTART_STARTS, nd = c->lp->ndof;
-    const double angle = HS__FIT_RESTART_DEGREES * 3.14159265358979323846 / 180;
+    const int f = c->frames[i / c->nturns], nd = c->lp->ndof;
+    const start_turn *t = &c->turns[i % c->nturns];
     hs__lp *sub = &c->sub[i];
     HS_TRY(hs__lp_frame_problem(c->lp, f, sub));
     memcpy(sub->theta, c->d->theta0 + (size_t)f * nd, sizeof(double) * (size_t)nd);
-    turn_start(sub->theta, a / 2, a % 2 ? -angle : angle);
+    turn_start(sub->theta, t->axis, t->degrees * 3.14159265358979323846 / 180);
     HS_TRY(hs__lp_init_correspondences(sub, 1));
     HS_TRY(hs__lp_stage(sub, HS__FREE_THETA | HS__FREE_CORR, c->rounds, c->iterations, c->name, run));
     c->median[i] = frame_median(sub, 0);
     return HS_OK;
 }
 
-/* Every start of the nstuck frames whose level is set (>= 0), then each
- * such frame from its best start that passes, in the starts' order, or as
- * it was if none does. */
+/* Every start of the ring for the nstuck frames whose level is set (>= 0),
+ * then each such frame from its best start that passes, in the starts'
+ * order (med[f] becomes its median), or as it was if none does. A frame
+ * still stuck keeps its level for the next ring; the others' is cleared
+ * (-1). *left: how many are still stuck. */
 static hs_status refit_stuck(hs__lp *lp, const hs__frames *d, hs__run *run, int rounds, int iterations,
-                             const char *name, const double *med, const double *level, int nstuck,
-                             int8_t *restarted) {
-    const int n = nstuck * HS__FIT_RESTART_STARTS;
+                             const char *name, const start_turn *turns, int nturns, double *med,
+                             double *level, int nstuck, int8_t *restarted, int *left) {
+    const int n = nstuck * nturns;
     int *frames = hs__alloc((size_t)nstuck, sizeof(int), "stuck frames");
-    starts c = {lp, d, frames, rounds, iterations, name, hs__calloc((size_t)n, sizeof(hs__lp), "restart problems"),
+    starts c = {lp, d, frames, turns, nturns, rounds, iterations, name,
+                hs__calloc((size_t)n, sizeof(hs__lp), "restart problems"),
                 hs__alloc((size_t)n, sizeof(double), "restart residuals")};
+    *left = 0;
     hs_status st = HS_OK;
     if (!frames || !c.sub || !c.median) st = HS_ERR_NO_MEMORY;
     if (st == HS_OK) {
@@ -135,15 +154,22 @@ static hs_status refit_stuck(hs__lp *lp, const hs__frames *d, hs__run *run, int 
         const int f = frames[q];
         int chosen = -1;
         double best = med[f];
-        for (int a = 0; a < HS__FIT_RESTART_STARTS; a++) {
-            const double m = c.median[q * HS__FIT_RESTART_STARTS + a];
+        for (int a = 0; a < nturns; a++) {
+            const double m = c.median[q * nturns + a];
             if (m < best && (m < HS__FIT_UNSTUCK_FACTOR * level[f] || m < HS__FIT_BETTER_FACTOR * med[f])) {
                 best = m;
-                chosen = q * HS__FIT_RESTART_STARTS + a;
+                chosen = q * nturns + a;
             }
         }
-        if (chosen >= 0) { hs__lp_commit_frame_problem(&c.sub[chosen], lp, f); committed = 1; }
-        if (restarted) restarted[f] = chosen >= 0;
+        if (chosen >= 0) {
+            hs__lp_commit_frame_problem(&c.sub[chosen], lp, f);
+            committed = 1;
+            med[f] = best;
+        }
+        /* still stuck: left for the next ring, which must do better */
+        if (med[f] > HS__FIT_STUCK_FACTOR * level[f]) (*left)++;
+        else level[f] = -1;
+        if (restarted && chosen >= 0) restarted[f] = 1;
     }
     if (committed) hs__lp_prepare_frames(lp, 0, lp->F, false); /* the caches of the new poses */
     for (int i = 0; c.sub && i < n; i++) hs__lp_free_frame_problem(&c.sub[i]); /* made or still zeroed */
@@ -172,7 +198,13 @@ hs_status hs__fit_restart_stuck_frames(hs__lp *lp, const hs__frames *d, hs__run 
         if (frame_points(d, f) > 0 && med[f] > HS__FIT_STUCK_FACTOR * level[f]) nstuck++;
         else level[f] = -1;
     }
-    if (st == HS_OK && nstuck) st = refit_stuck(lp, d, run, rounds, iterations, name, med, level, nstuck, restarted);
+    int left = 0;
+    if (st == HS_OK && nstuck)
+        st = refit_stuck(lp, d, run, rounds, iterations, name, ring1, (int)(sizeof ring1 / sizeof *ring1), med, level,
+                         nstuck, restarted, &left);
+    if (st == HS_OK && left)
+        st = refit_stuck(lp, d, run, rounds, iterations, name, ring2, (int)(sizeof ring2 / sizeof *ring2), med, level,
+                         left, restarted, &left);
     free(med); free(level);
     if (st == HS_ERR_NO_MEMORY) return hs__error(st, "fit: out of memory restarting stuck frames");
     return st;

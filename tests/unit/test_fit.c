@@ -626,14 +626,22 @@ static int see_progress(void *user, const hs_progress *p) {
 static void test_fit_restarts_stuck_frame(void) {
     hs_model *m = three_mode_model();
     if (!m) return;
-    double med[2][2] = {{0}}; /* [started right / turned][frame] */
-    int8_t flags[2][2] = {{0}};
-    progress_seen seen[2];
-    for (int turned = 0; turned < 2; turned++) {
+    /* frame 0's start: as IK gives it, turned -60 degrees about the hand's x
+     * axis (the first ring of starts, +-30, unsticks it), and turned 180
+     * about its y axis, the back of the hand taken for the palm (only the
+     * second ring, +-90 and 180, does) */
+    const int axis[3] = {0, 0, 1}, stages[3] = {0, 6, 6 + 9};
+    const double degrees[3] = {0, -60, 180};
+    double med[3][2] = {{0}}; /* [start][frame] */
+    int8_t flags[3][2] = {{0}};
+    int reweighed[3] = {0}; /* the keypoints reweighed for their noise: one stage more */
+    progress_seen seen[3];
+    for (int turned = 0; turned < 3; turned++) {
         hs__frames d;
         two_frames(m, "stuck", &d);
         if (turned) {
-            double w[3] = {-60 * 3.14159265358979 / 180, 0, 0}, Rl[9], R0[9], R1[9];
+            double w[3] = {0, 0, 0}, Rl[9], R0[9], R1[9];
+            w[axis[turned]] = degrees[turned] * 3.14159265358979 / 180;
             hs__rotvec_to_matrix(w, Rl);
             hs__rotvec_to_matrix(d.theta0 + 3, R0);
             hs__m3_mul(R0, Rl, R1);
@@ -647,6 +655,7 @@ static void test_fit_restarts_stuck_frame(void) {
             med[turned][f] = res.frame_stats[3 * f + 1];
             flags[turned][f] = res.restarted[f];
         }
+        reweighed[turned] = res.kp_factor != 1;
         hs__fit_result_free(&res);
         if (turned) { /* cancelled during the starts: a clean stop (ASan: nothing leaks) */
             progress_seen c = {.caller = pthread_self(), .cancel = 1, .max_index = -1};
@@ -658,27 +667,26 @@ static void test_fit_restarts_stuck_frame(void) {
         }
         hs__frames_free(&d);
     }
-    /* the starts report as stages of the fit, on the caller's thread (they
-     * run on two), numbered within the stage count: 2 (pose, shape), and 6
-     * more for the stuck frame */
-    fprintf(stderr, "  progress: %d / %d calls, stages 0-%d of %d / 0-%d of %d, %d calls from the starts\n",
-            seen[0].calls, seen[1].calls, seen[0].max_index, seen[0].num_stages, seen[1].max_index,
-            seen[1].num_stages, seen[1].restart_calls);
-    for (int i = 0; i < 2; i++)
+    for (int i = 0; i < 3; i++) {
+        /* the starts report as stages of the fit, on the caller's thread
+         * (they run on two), numbered within the stage count: 2 (pose,
+         * shape), and a ring's starts more for the stuck frame */
+        fprintf(stderr, "  start turned %+.0f degrees about axis %d: %d progress calls (%d from the starts), stages "
+                "0-%d of %d; scan median to the fit %.2f / %.2f mm, restarted %d %d\n", degrees[i], axis[i],
+                seen[i].calls, seen[i].restart_calls, seen[i].max_index, seen[i].num_stages, 1e3 * med[i][0],
+                1e3 * med[i][1], flags[i][0], flags[i][1]);
         CHECKF(seen[i].calls > 0 && !seen[i].other_thread && !seen[i].bad_index &&
                    seen[i].max_index == seen[i].num_stages - 1,
                "run %d: %d calls, %d from another thread, %d out of range, stages up to %d of %d", i, seen[i].calls,
                seen[i].other_thread, seen[i].bad_index, seen[i].max_index, seen[i].num_stages);
-    CHECK(seen[0].restart_calls == 0 && seen[1].restart_calls > 0);
-    CHECKF(seen[1].num_stages == seen[0].num_stages + 6, "stages %d against %d", seen[1].num_stages,
-           seen[0].num_stages);
-    fprintf(stderr, "  scan median to the fit, frames 0 / 1: started right %.2f / %.2f mm (restarted %d %d), frame 0 "
-            "turned %.2f / %.2f mm (restarted %d %d)\n", 1e3 * med[0][0], 1e3 * med[0][1], flags[0][0], flags[0][1],
-            1e3 * med[1][0], 1e3 * med[1][1], flags[1][0], flags[1][1]);
-    CHECKF(!flags[0][0] && !flags[0][1], "started right: restarted %d %d", flags[0][0], flags[0][1]);
-    CHECKF(flags[1][0] && !flags[1][1], "frame 0 turned: restarted %d %d", flags[1][0], flags[1][1]);
-    CHECKF(med[1][0] < 1.15 * med[0][0], "frame 0 turned: median %.2f mm against %.2f started right", 1e3 * med[1][0],
-           1e3 * med[0][0]);
+        CHECKF((seen[i].restart_calls > 0) == (i > 0), "run %d: %d calls from the starts", i, seen[i].restart_calls);
+        CHECKF(seen[i].num_stages == seen[0].num_stages + stages[i] + reweighed[i] - reweighed[0],
+               "run %d: stages %d against %d (keypoints reweighed: %d, %d)", i, seen[i].num_stages,
+               seen[0].num_stages, reweighed[i], reweighed[0]);
+        CHECKF(flags[i][0] == (i > 0) && !flags[i][1], "run %d: restarted %d %d", i, flags[i][0], flags[i][1]);
+        CHECKF(med[i][0] < 1.15 * med[0][0], "run %d: frame 0's median %.2f mm against %.2f started right", i,
+               1e3 * med[i][0], 1e3 * med[0][0]);
+    }
     /* the public getter: frames started from their keypoints are not marked */
     char p0[600], p1[600];
     frame_path(p0, sizeof p0, "stuck", 0);
