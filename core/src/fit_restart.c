@@ -66,8 +66,8 @@
  * about each of the hand's axes; a frame that none of those unsticks, then
  * +-90 degrees about each axis and 180 about each (the hand seen from its
  * other side: the palm for the back, as a tracker may take it). The second
- * ring costs only such frames; the first ring's frames come out as they did
- * before it existed. */
+ * ring costs only such frames; a frame the first ring unsticks comes out as
+ * it did before the second ring existed. */
 typedef struct start_turn {
     int axis;
     double degrees;
