@@ -365,6 +365,14 @@ static int far_side(const hs__lp *lp, size_t n) {
     return hs__v3_dot(nrm, x) > lp->trim_back * hs__v3_norm(nrm) * hs__v3_norm(x);
 }
 
+/* Why point n weighs nothing, or that it weighs in: the wrist opening's
+ * test first, so a point there counts there whatever its side. */
+enum { KEPT = 0, BEYOND_WRIST = 1, FAR_SIDE = 2 };
+static int set_aside(const hs__lp *lp, size_t n) {
+    if (lp->trim_boundary && on_boundary(lp->surf->topo, lp->face[n], &lp->ab[2 * n])) return BEYOND_WRIST;
+    return far_side(lp, n) ? FAR_SIDE : KEPT;
+}
+
 static void trim_points(hs__lp *lp) {
     if ((!lp->trim_boundary && !lp->one_view) || lp->N == 0) return;
     if (!lp->trim_weight) {
@@ -375,8 +383,7 @@ static void trim_points(hs__lp *lp) {
     }
     size_t trimmed = 0;
     for (size_t n = 0; n < lp->N; n++) {
-        const int out =
-            (lp->trim_boundary && on_boundary(lp->surf->topo, lp->face[n], &lp->ab[2 * n])) || far_side(lp, n);
+        const int out = set_aside(lp, n) != KEPT;
         lp->trim_weight[n] = out ? 0.0 : 1.0;
         trimmed += (size_t)out;
     }
@@ -485,11 +492,10 @@ void hs__lp_frame_used_errors(const hs__lp *lp, int f, double *mean, double *med
     double *e = malloc(sizeof(double) * (n1 > n0 ? n1 - n0 : 1));
     if (!e) { *mean = *median = *p95 = NAN; *used = 0; return; }
     distances(lp, n0, n1, e);
-    /* the same tests as trim_points, in its order: a point at the wrist
-     * opening is counted there whatever its side */
     for (size_t n = n0; n < n1; n++) {
-        if (lp->trim_boundary && on_boundary(lp->surf->topo, lp->face[n], &lp->ab[2 * n])) (*beyond_wrist)++;
-        else if (far_side(lp, n)) (*far)++;
+        const int why = set_aside(lp, n); /* trim_points' rule */
+        if (why == BEYOND_WRIST) (*beyond_wrist)++;
+        else if (why == FAR_SIDE) (*far)++;
         else e[k++] = e[n - n0];
     }
     *used = k;
