@@ -786,12 +786,9 @@ hs_status hs__fit_frames(const hs_model *model, const hs__frames *d, hs__run *ru
             !res->frame_used_stats || !res->frame_use)
             st = HS_ERR_NO_MEMORY;
         else {
-            for (int f = 0; f < d->F; f++) {
-                double *a = res->frame_stats + 3 * f, *u = res->frame_used_stats + 3 * f;
-                size_t *c = res->frame_use + 3 * f;
-                hs__lp_frame_errors(&lp, f, &a[0], &a[1], &a[2], &res->frame_points[f]);
-                hs__lp_frame_used_errors(&lp, f, &u[0], &u[1], &u[2], &c[0], &c[1], &c[2]);
-            }
+            for (int f = 0; f < d->F; f++)
+                hs__lp_frame_use(&lp, f, res->frame_stats + 3 * f, &res->frame_points[f],
+                                 res->frame_used_stats + 3 * f, res->frame_use + 3 * f);
             memcpy(res->beta, lp.beta, sizeof(double) * (size_t)d->S * K);
             memcpy(res->theta, lp.theta, sizeof(double) * (size_t)d->F * nd);
             for (int f = 0; f < d->F; f++)

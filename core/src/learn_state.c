@@ -367,7 +367,7 @@ static int far_side(const hs__lp *lp, size_t n) {
 
 /* Why point n weighs nothing, or that it weighs in: the wrist opening's
  * test first, so a point there counts there whatever its side. */
-enum { KEPT = 0, BEYOND_WRIST = 1, FAR_SIDE = 2 };
+enum { KEPT = 0, BEYOND_WRIST = 1, FAR_SIDE = 2 }; /* also the order of hs__lp_frame_use's use[] */
 static int set_aside(const hs__lp *lp, size_t n) {
     if (lp->trim_boundary && on_boundary(lp->surf->topo, lp->face[n], &lp->ab[2 * n])) return BEYOND_WRIST;
     return far_side(lp, n) ? FAR_SIDE : KEPT;
@@ -485,20 +485,21 @@ void hs__lp_frame_errors(const hs__lp *lp, int f, double *mean, double *median, 
     free(e);
 }
 
-void hs__lp_frame_used_errors(const hs__lp *lp, int f, double *mean, double *median, double *p95, size_t *used,
-                              size_t *beyond_wrist, size_t *far) {
-    size_t n0 = first_point(lp, f), n1 = first_point(lp, f + 1), k = 0;
-    *beyond_wrist = *far = 0;
-    double *e = malloc(sizeof(double) * (n1 > n0 ? n1 - n0 : 1));
-    if (!e) { *mean = *median = *p95 = NAN; *used = 0; return; }
+void hs__lp_frame_use(const hs__lp *lp, int f, double all[3], size_t *count, double used[3], size_t use[3]) {
+    size_t n0 = first_point(lp, f), n1 = first_point(lp, f + 1), n = n1 - n0, k = 0;
+    *count = n;
+    use[0] = use[1] = use[2] = 0;
+    /* one pass of distances for both: all points in e, the used ones after them */
+    double *e = malloc(sizeof(double) * (n ? 2 * n : 1));
+    if (!e) { all[0] = all[1] = all[2] = used[0] = used[1] = used[2] = NAN; return; }
     distances(lp, n0, n1, e);
-    for (size_t n = n0; n < n1; n++) {
-        const int why = set_aside(lp, n); /* trim_points' rule */
-        if (why == BEYOND_WRIST) (*beyond_wrist)++;
-        else if (why == FAR_SIDE) (*far)++;
-        else e[k++] = e[n - n0];
+    for (size_t i = 0; i < n; i++) {
+        const int why = set_aside(lp, n0 + i); /* trim_points' rule */
+        if (why == KEPT) e[n + k++] = e[i];
+        else use[why]++;
     }
-    *used = k;
-    hs__stats(e, k, mean, median, p95);
+    use[KEPT] = k;
+    hs__stats(e + n, k, &used[0], &used[1], &used[2]);
+    hs__stats(e, n, &all[0], &all[1], &all[2]);
     free(e);
 }

@@ -73,12 +73,13 @@ hs_status hs__lp_stage(hs__lp *lp, unsigned free, int rounds, int iters, const c
 void hs__lp_point_errors(hs__lp *lp, double *mean, double *median, double *p95);
 /* The same for the points of frame f (as the correspondences stand). */
 void hs__lp_frame_errors(const hs__lp *lp, int f, double *mean, double *median, double *p95, size_t *count);
-/* The same over the points of frame f that the fit uses (used of them),
- * leaving out those it sets aside as trim_points does: beyond_wrist, matched
- * to the wrist opening (the forearm's), and far, matched to surface facing
- * away from the camera (learn_problem.h, trim_boundary and trim_back). */
-void hs__lp_frame_used_errors(const hs__lp *lp, int f, double *mean, double *median, double *p95, size_t *used,
-                              size_t *beyond_wrist, size_t *far);
+/* Both at once for frame f, from one pass of distances: all[] and *count
+ * as hs__lp_frame_errors gives them, and used[] (mean, median, p95) over
+ * the points the fit uses, leaving out those trim_points sets aside. use[]:
+ * the points used, those set aside beyond the wrist opening (matched to it:
+ * the forearm's), and on the far side (matched to surface facing away from
+ * the camera; learn_problem.h, trim_boundary and trim_back). */
+void hs__lp_frame_use(const hs__lp *lp, int f, double all[3], size_t *count, double used[3], size_t use[3]);
 
 /* The unknowns back in the model layout: V (K*3nv), L (K*75). */
 void hs__lp_get_basis(const hs__lp *lp, double *V, double *L);
